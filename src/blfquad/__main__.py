@@ -1,0 +1,3 @@
+from blfquad.cli import main
+
+main()

@@ -1,0 +1,128 @@
+"""The command line: ``blfquad run``, ``blfquad list``, ``blfquad reproduce`` (design.md contract).
+
+Exit status: 0 when a run finished (whatever its status says), 2 for bad input, with one line naming the key
+or path and what is allowed, never a traceback.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from blfquad.scenarios.loader import ConfigError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Finite-time adaptive quantized BLF control of a quadrotor: reproduce, run, compare.")
+console = Console()
+err_console = Console(stderr=True)
+
+
+def fail(message: str) -> None:
+    """Print one line and exit 2 (bad input)."""
+    err_console.print(f"blfquad: error: {message}", markup=False, highlight=False, soft_wrap=True)
+    raise typer.Exit(2)
+
+
+def check_out_dir(out: Path) -> Path:
+    """The output folder must be creatable and writable."""
+    if out.exists() and not out.is_dir():
+        fail(f"--out {out}: exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".blfquad-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        fail(f"--out {out}: not writable ({exc.strerror or exc.__class__.__name__})")
+    return out
+
+
+def metrics_table(title: str, results: dict) -> Table:
+    tab = Table(title=title)
+    tab.add_column("axis")
+    for name in results:
+        tab.add_column(f"{name} MVTE", justify="right")
+        tab.add_column(f"{name} RMSVTE", justify="right")
+    for axis in ("x", "y", "z", "phi", "theta", "psi"):
+        row = [axis]
+        for m in results.values():
+            row += [f"{m[axis]['mvte']:.4f}", f"{m[axis]['rmsvte']:.4f}"]
+        tab.add_row(*row)
+    return tab
+
+
+@app.command()
+def run(
+    scenario: Annotated[str, typer.Argument(help="preset name (blfquad list) or a TOML file")],
+    controller: Annotated[str, typer.Option("--controller", "-c", help="controller name")] = "ftaqc",
+    out: Annotated[Path | None, typer.Option(help="output folder")] = None,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="KEY=VALUE override, TOML value")] = None,
+    seed: Annotated[int | None, typer.Option(help="random seed (sensor noise etc.)")] = None,
+    mat: Annotated[bool, typer.Option("--mat", help="also write trajectory.mat (MATLAB)")] = False,
+) -> None:
+    """Fly one scenario; write DIR/result.json and DIR/trajectory.csv; print a summary."""
+    from blfquad.simulation.runner import simulate
+
+    if seed is not None and seed < 0:
+        fail(f"--seed: must be >= 0, got {seed}")
+    out_dir = check_out_dir(out or Path("blfquad-out") / "run")
+    try:
+        with console.status(f"flying {scenario} with {controller} ..."):
+            res = simulate(scenario, controller, sets=set_ or [], seed=seed)
+    except ConfigError as exc:
+        fail(str(exc))
+    paths = res.write(out_dir, mat=mat)
+    console.print(metrics_table(f"{res.scenario} / {res.controller} (MVTE, RMSVTE as in Table 3)",
+                                {res.controller: res.metrics}))
+    c = res.constraints
+    status = res.status + (f" at t = {res.status_time_s:.3f} s ({res.status_detail})" if res.status_time_s
+                           is not None else "")
+    console.print(f"status: {status}; barrier violations: {c['violations']}; "
+                  f"transmissions: {res.transmissions}; wall time {res.wall_time_s:.2f} s")
+    for p in paths:
+        console.print(f"wrote {p}")
+
+
+@app.command(name="list")
+def list_() -> None:
+    """Presets, controllers, and the config keys with their defaults and units."""
+    from blfquad.scenarios.loader import preset_names
+    from blfquad.scenarios.schema import GAINS, Config
+    from blfquad.simulation.controllers import REGISTRY
+
+    console.print("[bold]presets[/bold]: " + ", ".join(preset_names()))
+    console.print("[bold]controllers[/bold]:")
+    for name, spec in REGISTRY.items():
+        console.print(f"  {name:8s} {spec.summary}")
+    tab = Table(title="config keys")
+    tab.add_column("key")
+    tab.add_column("default")
+    tab.add_column("unit / meaning")
+
+    def walk(model, prefix: str) -> None:
+        for key, fld in model.model_fields.items():
+            sub = getattr(fld.annotation, "model_fields", None)
+            default = fld.get_default(call_default_factory=True)
+            if sub is not None and default is not None and hasattr(default, "model_dump"):
+                walk(type(default), f"{prefix}{key}.")
+                continue
+            tab.add_row(f"{prefix}{key}", str(default), fld.description or "")
+
+    walk(Config, "")
+    for cname, model in GAINS.items():
+        walk(model, f"controller.{cname}.")
+    console.print(tab)
+
+
+def main() -> None:
+    """Console-script entry point."""
+    try:
+        app()
+    except KeyboardInterrupt:
+        err_console.print("blfquad: interrupted")
+        sys.exit(130)

@@ -1,0 +1,61 @@
+"""Second-order command filter of eq. 19, discretized exactly (zero-order hold on the input).
+
+Eq. 19 reads tau_1' = zeta tau_2, tau_2' = -2 p zeta tau_2 - zeta (tau_1 - alpha), with output xi = tau_1 (the
+paper reuses ``zeta`` for the output in eq. 18; here ``wn`` is the natural frequency and ``damping`` is p).
+In the output and its rate (xi, xi_dot = wn tau_2) this is the linear system
+
+    xi'' = -2 p wn xi' - wn^2 (xi - alpha),
+
+whose exact discrete update over a control step h with alpha held is x+ = A_d x + B_d alpha, A_d = expm(A h).
+The filter's own rate xi_dot is what eq. 31 uses, so no signal is ever differentiated numerically. The filter
+starts at xi(0) = alpha(0), xi_dot(0) = 0, as the paper prescribes.
+
+The same block (other parameters) smooths and differentiates the attitude reference extracted by eqs. 49-50.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+from numba import njit
+
+FP_SIZE = 8  # [a00, a01, a10, a11, b0, b1, wn, damping]
+FS_XI = 0
+FS_XIDOT = 1
+FS_INIT = 2
+FS_SIZE = 3
+
+
+def filter_params(wn: float, damping: float, h: float) -> np.ndarray:
+    """Exact ZOH discretization of eq. 19 at step h [s] (natural frequency wn [rad/s], damping p)."""
+    a = np.array([[0.0, 1.0], [-wn * wn, -2.0 * damping * wn]])
+    m = np.zeros((3, 3))
+    m[:2, :2] = a * h
+    m[:2, 2] = np.array([0.0, wn * wn]) * h
+    e = scipy.linalg.expm(m)
+    return np.array([e[0, 0], e[0, 1], e[1, 0], e[1, 1], e[0, 2], e[1, 2], wn, damping])
+
+
+@njit(cache=True)
+def filter_output(alpha: float, fp: np.ndarray, fs: np.ndarray) -> tuple[float, float]:
+    """(xi, xi_dot) at the current sample; on the first call the filter is set to xi = alpha, xi_dot = 0."""
+    if fs[FS_INIT] == 0.0:
+        fs[FS_XI] = alpha
+        fs[FS_XIDOT] = 0.0
+        fs[FS_INIT] = 1.0
+    return fs[FS_XI], fs[FS_XIDOT]
+
+
+@njit(cache=True)
+def filter_advance(alpha: float, fp: np.ndarray, fs: np.ndarray) -> None:
+    """Advance the filter one step with the input alpha held (exact update of eq. 19)."""
+    x0, x1 = fs[FS_XI], fs[FS_XIDOT]
+    fs[FS_XI] = fp[0] * x0 + fp[1] * x1 + fp[4] * alpha
+    fs[FS_XIDOT] = fp[2] * x0 + fp[3] * x1 + fp[5] * alpha
+
+
+@njit(cache=True)
+def filter_accel(alpha: float, fp: np.ndarray, fs: np.ndarray) -> float:
+    """xi'' at the current sample from eq. 19 itself: -2 p wn xi' - wn^2 (xi - alpha)."""
+    wn, p = fp[6], fp[7]
+    return -2.0 * p * wn * fs[FS_XIDOT] - wn * wn * (fs[FS_XI] - alpha)

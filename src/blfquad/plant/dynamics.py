@@ -1,0 +1,80 @@
+"""The 6-DOF quadrotor model of eq. 1 and its fixed-step RK4 integrator.
+
+State vector (12, SI units, angles in radians):
+    [x, y, z, phi, theta, psi, x_dot, y_dot, z_dot, phi_dot, theta_dot, psi_dot]
+The attitude rows of eq. 1 are written in the Euler-angle rates, as in the paper. The inputs U_1..U_4 (eq. 2)
+and the rotor-speed term Omega are held constant over a step; the disturbances d_1..d_6 (Section 4) are
+evaluated at each RK4 stage time.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from blfquad.plant.params import P_A1, P_G
+from blfquad.scenarios.disturbance import disturbance
+
+N_STATE = 12
+
+
+@njit(cache=True)
+def derivative(
+    t: float, s: np.ndarray, u: np.ndarray, omega: float, p: np.ndarray, dp: np.ndarray, out: np.ndarray
+) -> None:
+    """Right-hand side of eq. 1 with disturbances d(t) (kind and scale in ``dp``)."""
+    d0, d1, d2, d3, d4, d5 = disturbance(t, dp)
+    phi, theta, psi = s[3], s[4], s[5]
+    vx, vy, vz = s[6], s[7], s[8]
+    dphi, dtheta, dpsi = s[9], s[10], s[11]
+    a = p[P_A1 : P_A1 + 11]
+    cphi, sphi = np.cos(phi), np.sin(phi)
+    cth, sth = np.cos(theta), np.sin(theta)
+    cpsi, spsi = np.cos(psi), np.sin(psi)
+    u1 = u[0]
+    out[0] = vx
+    out[1] = vy
+    out[2] = vz
+    out[3] = dphi
+    out[4] = dtheta
+    out[5] = dpsi
+    out[6] = (cphi * sth * cpsi + sphi * spsi) * u1 - a[0] * vx + d0
+    out[7] = (cphi * sth * spsi - sphi * cpsi) * u1 - a[1] * vy + d1
+    out[8] = (cphi * cth) * u1 - p[P_G] - a[2] * vz + d2
+    out[9] = a[3] * dtheta * dpsi + a[4] * dtheta * omega - a[5] * dphi + d3 + u[1]
+    out[10] = a[6] * dphi * dpsi + a[7] * dphi * omega - a[8] * dtheta + d4 + u[2]
+    out[11] = a[9] * dphi * dtheta - a[10] * dpsi + d5 + u[3]
+
+
+@njit(cache=True)
+def rk4_step(
+    t: float,
+    s: np.ndarray,
+    u: np.ndarray,
+    omega: float,
+    dt: float,
+    p: np.ndarray,
+    dp: np.ndarray,
+    work: np.ndarray,
+) -> None:
+    """One classical RK4 step of eq. 1 of length ``dt``, in place on ``s``.
+
+    ``work`` is a (5, 12) scratch array, so the hot loop allocates nothing.
+    """
+    k1 = work[0]
+    k2 = work[1]
+    k3 = work[2]
+    k4 = work[3]
+    tmp = work[4]
+    derivative(t, s, u, omega, p, dp, k1)
+    for j in range(N_STATE):
+        tmp[j] = s[j] + 0.5 * dt * k1[j]
+    derivative(t + 0.5 * dt, tmp, u, omega, p, dp, k2)
+    for j in range(N_STATE):
+        tmp[j] = s[j] + 0.5 * dt * k2[j]
+    derivative(t + 0.5 * dt, tmp, u, omega, p, dp, k3)
+    for j in range(N_STATE):
+        tmp[j] = s[j] + dt * k3[j]
+    derivative(t + dt, tmp, u, omega, p, dp, k4)
+    for j in range(N_STATE):
+        s[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])

@@ -1,0 +1,60 @@
+"""Rotor mixing of eq. 2, both directions, and the rotor-speed term Omega of eq. 1.
+
+Eq. 2 maps the four rotor lift forces f_1..f_4 [N] to the inputs of eq. 1:
+
+    U_1 = (f_1 + f_2 + f_3 + f_4) / m                   [m/s^2]
+    U_2 = l (f_1 + f_2 - f_3 - f_4) / J_xx              [rad/s^2]
+    U_3 = l (f_1 - f_2 - f_3 + f_4) / J_yy              [rad/s^2]
+    U_4 = (b/k) (f_1 - f_2 + f_3 - f_4) / J_zz          [rad/s^2]
+
+where eq. 2's ``tau`` is read as the drag-to-thrust ratio b/k (a length; see docs/derivation.md). Rotor speeds
+follow from f = k Omega^2, and Omega = Omega_1 - Omega_2 + Omega_3 - Omega_4 (eq. 1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from blfquad.plant.params import P_B, P_JXX, P_JYY, P_JZZ, P_K, P_L, P_M
+
+
+@njit(cache=True)
+def forces_to_inputs(f: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
+    """Eq. 2: rotor forces f[4] -> out[4] = (U_1, U_2, U_3, U_4)."""
+    tau = p[P_B] / p[P_K]
+    out[0] = (f[0] + f[1] + f[2] + f[3]) / p[P_M]
+    out[1] = p[P_L] * (f[0] + f[1] - f[2] - f[3]) / p[P_JXX]
+    out[2] = p[P_L] * (f[0] - f[1] - f[2] + f[3]) / p[P_JYY]
+    out[3] = tau * (f[0] - f[1] + f[2] - f[3]) / p[P_JZZ]
+
+
+@njit(cache=True)
+def inputs_to_forces(u: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
+    """Inverse of eq. 2: (U_1..U_4) -> rotor forces out[4] [N] (no limits applied)."""
+    s = p[P_M] * u[0]
+    a = p[P_JXX] * u[1] / p[P_L]
+    b = p[P_JYY] * u[2] / p[P_L]
+    c = p[P_JZZ] * u[3] * p[P_K] / p[P_B]
+    out[0] = 0.25 * (s + a + b + c)
+    out[1] = 0.25 * (s + a - b - c)
+    out[2] = 0.25 * (s - a - b + c)
+    out[3] = 0.25 * (s - a + b - c)
+
+
+@njit(cache=True)
+def rotor_speeds(f: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
+    """Rotor speeds Omega_k = sqrt(f_k / k) [rad/s] (negative forces read as 0)."""
+    for j in range(4):
+        out[j] = np.sqrt(max(f[j], 0.0) / p[P_K])
+
+
+@njit(cache=True)
+def relative_rotor_speed(f: np.ndarray, p: np.ndarray) -> float:
+    """Omega = Omega_1 - Omega_2 + Omega_3 - Omega_4 of eq. 1 [rad/s]."""
+    k = p[P_K]
+    w1 = np.sqrt(max(f[0], 0.0) / k)
+    w2 = np.sqrt(max(f[1], 0.0) / k)
+    w3 = np.sqrt(max(f[2], 0.0) / k)
+    w4 = np.sqrt(max(f[3], 0.0) / k)
+    return w1 - w2 + w3 - w4

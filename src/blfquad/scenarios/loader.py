@@ -1,0 +1,200 @@
+"""Scenarios: TOML presets and files, ``--set`` overrides, and validation into a :class:`Config`.
+
+Nothing but TOML is ever parsed (no eval, no pickle, no YAML tags). Every failure raises :class:`ConfigError`
+with a one-line message naming the key or path and what is allowed.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ValidationError
+
+from blfquad.scenarios.schema import GAINS, Config
+
+
+class ConfigError(ValueError):
+    """Bad input: the message is one line naming the key and what is allowed."""
+
+
+def preset_names() -> list[str]:
+    """Names of the built-in presets (``scenarios/presets/*.toml``)."""
+    root = resources.files("blfquad.scenarios") / "presets"
+    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+
+
+def _read_toml_text(text: str, where: str) -> dict:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{where}: malformed TOML: {exc}") from None
+
+
+def load_scenario_dict(scenario: str) -> tuple[str, dict]:
+    """(name, raw dict) of a preset name or a TOML file path."""
+    if scenario in preset_names():
+        text = (resources.files("blfquad.scenarios") / "presets" / f"{scenario}.toml").read_text()
+        return scenario, _read_toml_text(text, f"preset {scenario}")
+    path = Path(scenario)
+    if path.suffix == ".toml" or path.exists() or "/" in scenario:
+        if not path.exists():
+            raise ConfigError(f"scenario file {scenario}: not found")
+        if not path.is_file():
+            raise ConfigError(f"scenario file {scenario}: not a file")
+        try:
+            text = path.read_text()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ConfigError(f"scenario file {scenario}: unreadable ({exc.__class__.__name__})") from None
+        raw = _read_toml_text(text, f"scenario file {scenario}")
+        inherit = raw.pop("inherit", None)
+        if inherit is not None:
+            if not isinstance(inherit, str) or inherit not in preset_names():
+                raise ConfigError(f"inherit: must be one of {', '.join(preset_names())}, got {inherit!r}")
+            _, base = load_scenario_dict(inherit)
+            raw = merge(base, raw)
+        return path.stem, raw
+    close = difflib.get_close_matches(scenario, preset_names(), n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    raise ConfigError(
+        f"scenario {scenario!r}: not a preset ({', '.join(preset_names())}) nor a .toml file{hint}"
+    )
+
+
+def merge(base: dict, over: dict) -> dict:
+    """Recursive dict merge, ``over`` wins."""
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def parse_value(text: str) -> Any:
+    """A ``--set`` value in TOML syntax; a bare word that is not TOML is taken as a string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        if text and all(c.isalnum() or c in "-_." for c in text) and not text[0].isdigit():
+            return text
+        raise ConfigError(f"--set value {text!r}: not a TOML value") from None
+
+
+def apply_overrides(raw: dict, sets: list[str]) -> dict:
+    """Apply ``KEY=VALUE`` overrides (dotted keys) to a raw config dict."""
+    out = copy.deepcopy(raw)
+    for item in sets:
+        if "=" not in item:
+            raise ConfigError(f"--set {item!r}: expected KEY=VALUE")
+        key, value = item.split("=", 1)
+        key = key.strip()
+        parts = key.split(".")
+        if not key or any(not p for p in parts):
+            raise ConfigError(f"--set {item!r}: empty key")
+        node = out
+        for p in parts[:-1]:
+            nxt = node.setdefault(p, {})
+            if not isinstance(nxt, dict):
+                raise ConfigError(f"--set {key}: {p} is not a table")
+            node = nxt
+        node[parts[-1]] = parse_value(value.strip())
+    return out
+
+
+def _check_finite(value: Any, key: str) -> None:
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"{key}: must be a finite number, got {value}")
+    if isinstance(value, list):
+        for i, v in enumerate(value):
+            _check_finite(v, f"{key}[{i}]")
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _check_finite(v, f"{key}.{k}")
+
+
+def _check_keys(raw: dict, model: type[BaseModel], prefix: str) -> None:
+    fields = model.model_fields
+    for key, value in raw.items():
+        full = f"{prefix}{key}"
+        if key not in fields:
+            close = difflib.get_close_matches(key, list(fields), n=1)
+            hint = f"; did you mean {prefix}{close[0]}?" if close else ""
+            raise ConfigError(f"{full}: unknown key{hint}")
+        ann = fields[key].annotation
+        sub = _model_of(ann)
+        if sub is not None and isinstance(value, dict):
+            _check_keys(value, sub, f"{full}.")
+
+
+def _model_of(ann: Any) -> type[BaseModel] | None:
+    if isinstance(ann, type) and issubclass(ann, BaseModel):
+        return ann
+    for a in getattr(ann, "__args__", ()) or ():
+        if isinstance(a, type) and issubclass(a, BaseModel):
+            return a
+    return None
+
+
+def _format_validation(exc: ValidationError, prefix: str = "") -> str:
+    err = exc.errors()[0]
+    loc = ".".join(str(p) for p in err["loc"] if not str(p).startswith("function-"))
+    key = prefix + loc if loc else prefix.rstrip(".") or "config"
+    msg = err["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, ") :]
+    got = err.get("input")
+    shown = "" if isinstance(got, dict) or got is None else f" (got {got!r})"
+    return f"{key}: {msg}{shown}"
+
+
+def controller_gains(raw_controller: dict, name: str) -> BaseModel:
+    """Resolve the gains of controller ``name``: its defaults, then ``[controller.<name>]``, then the flat
+    keys of ``[controller]``."""
+    if name not in GAINS:
+        close = difflib.get_close_matches(name, list(GAINS), n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ConfigError(f"--controller {name!r}: unknown; choose one of {', '.join(GAINS)}{hint}")
+    model = GAINS[name]
+    for other in raw_controller:
+        if isinstance(raw_controller[other], dict) and other not in GAINS:
+            close = difflib.get_close_matches(other, list(GAINS), n=1)
+            hint = f"; did you mean controller.{close[0]}?" if close else ""
+            raise ConfigError(f"controller.{other}: unknown controller table{hint}")
+    for cname, table in raw_controller.items():
+        if isinstance(table, dict):
+            _check_keys(table, GAINS[cname], f"controller.{cname}.")
+    flat = {k: v for k, v in raw_controller.items() if not isinstance(v, dict)}
+    _check_keys(flat, model, "controller.")
+    merged = merge(raw_controller.get(name, {}), flat)
+    try:
+        return model(**merged)
+    except ValidationError as exc:
+        prefix = "controller." if set(flat) & {str(e["loc"][0]) for e in exc.errors() if e["loc"]} else (
+            f"controller.{name}."
+        )
+        raise ConfigError(_format_validation(exc, prefix)) from None
+
+
+def build_config(scenario: str, sets: list[str] | None = None, seed: int | None = None) -> Config:
+    """Load a preset or file, apply overrides, validate. Raises ConfigError with a one-line message."""
+    name, raw = load_scenario_dict(scenario)
+    raw = apply_overrides(raw, sets or [])
+    if seed is not None:
+        raw["seed"] = seed
+    raw.setdefault("scenario", name)
+    _check_finite(raw, "config")
+    controller = raw.get("controller", {})
+    if not isinstance(controller, dict):
+        raise ConfigError("controller: must be a table of gains")
+    _check_keys({k: v for k, v in raw.items() if k != "controller"}, Config, "")
+    try:
+        return Config(**raw)
+    except ValidationError as exc:
+        raise ConfigError(_format_validation(exc)) from None

@@ -1,0 +1,232 @@
+"""The configuration schema (pydantic): every key of a scenario, with its default, unit and allowed range.
+
+A scenario is a TOML document with these tables (design.md). Unknown keys, non-finite numbers (TOML allows
+``nan`` and ``inf``), wrong types and out-of-range values are refused with a message naming the key.
+Controller gains live in ``[controller.<name>]`` tables of a preset; flat keys in ``[controller]`` (for example
+``--set controller.k1=[3,3,3,2,2,1.5]``) apply to the controller being flown.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+PosFloat = Annotated[float, Field(gt=0)]
+NonNeg = Annotated[float, Field(ge=0)]
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Vec6 = Annotated[list[float], Field(min_length=6, max_length=6)]
+PosVec6 = Annotated[list[PosFloat], Field(min_length=6, max_length=6)]
+
+
+class Strict(BaseModel):
+    """Base: unknown keys refused, no inf/nan, values validated on assignment."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, validate_assignment=True)
+
+
+class VehicleConfig(Strict):
+    """Physical vehicle (defaults: Table 1, QDrone; see plant/params.py for sources)."""
+
+    mass: PosFloat = Field(1.2, description="kg (Table 1)")
+    arm_length: PosFloat = Field(0.2, description="m (Table 1)")
+    thrust_coeff: PosFloat = Field(2.98e-6, description="N s^2/rad^2 (Table 1, k)")
+    drag_coeff: PosFloat = Field(1.14e-7, description="N m s^2/rad^2 (Table 1, tau)")
+    jxx: PosFloat = Field(0.01, description="kg m^2 (Table 1)")
+    jyy: PosFloat = Field(0.01, description="kg m^2 (Table 1)")
+    jzz: PosFloat = Field(0.015, description="kg m^2 (Table 1)")
+    rotor_inertia: NonNeg = Field(3.357e-5, description="kg m^2 (rotor + propeller)")
+    trans_drag: NonNeg = Field(0.25, description="kg/s, translational drag")
+    rot_drag: NonNeg = Field(1e-3, description="N m s/rad, rotational drag")
+    rotor_thrust_min: NonNeg = Field(0.0, description="N per rotor")
+    rotor_thrust_max: PosFloat = Field(6.0, description="N per rotor")
+    motor_tau_s: NonNeg = Field(0.0, description="s, first-order motor lag (0 = ideal)")
+    gravity: PosFloat = Field(9.81, description="m/s^2")
+
+    @model_validator(mode="after")
+    def _limits(self) -> VehicleConfig:
+        if self.rotor_thrust_max <= self.rotor_thrust_min:
+            raise ValueError("rotor_thrust_max must be > rotor_thrust_min")
+        if 4.0 * self.rotor_thrust_max <= self.mass * self.gravity:
+            raise ValueError(
+                f"rotor_thrust_max must exceed mass*gravity/4 = {self.mass * self.gravity / 4:.3g} N (cannot hover)"
+            )
+        return self
+
+
+class ReferenceConfig(Strict):
+    kind: Literal["paper-helix", "circle", "figure-eight", "hover"] = "paper-helix"
+    period_s: PosFloat = Field(30.0, description="s (Section 4: 30)")
+    radius_m: NonNeg = Field(1.5, description="m (Section 4: 1.5)")
+    height_amp_m: NonNeg = Field(1.5, description="m, A in z_d = A cos^2(wt) + z0 (Section 4: 1.5)")
+    altitude_m: float = Field(0.5, description="m, z0 (Section 4: 0.5)")
+    yaw_amp_rad: float = Field(1.0, description="rad (Section 4: 1)")
+    center_m: Annotated[list[float], Field(min_length=2, max_length=2)] = [0.0, 0.0]
+
+
+class DisturbanceConfig(Strict):
+    kind: Literal["paper", "none", "step", "gust"] = "paper"
+    scale: NonNeg = Field(1.0, description="multiplies the paper's d_1..d_6")
+    step: Vec6 = Field([0.0] * 6, description="added to d_1..d_6 from step_time_s (m/s^2, rad/s^2)")
+    step_time_s: NonNeg = 0.0
+    gust: Vec3 = Field([0.0] * 3, description="1-cosine gust amplitude on d_1..d_3 [m/s^2]")
+    gust_time_s: NonNeg = 0.0
+    gust_duration_s: PosFloat = 1.0
+
+
+class InitialConfig(Strict):
+    position: Vec3 = Field([0.0, 1.5, 2.0], description="m (the reference at t = 0)")
+    velocity: Vec3 = Field([0.0, 0.0, 0.0], description="m/s")
+    euler: Vec3 = Field([0.0, 0.0, 0.0], description="rad, (phi, theta, psi)")
+    euler_rates: Vec3 = Field([0.0, 0.0, 0.0], description="rad/s")
+
+
+class QuantizerConfig(Strict):
+    enabled: bool = True
+    rho: float = Field(0.9, gt=0, lt=1, description="the paper's lambda (Table 2: 0.9)")
+    u_min: PosFloat = Field(0.1, description="dead zone (Table 2: 0.1)")
+    placement: Literal["channels", "commands"] = Field(
+        "channels", description="channels: u_1..u_6 of eq. 3; commands: U_1..U_4"
+    )
+
+
+class BoundaryConfig(Strict):
+    """Phi_{i,1} of eqs. 7-8 (Table 2) and its comparison kinds (Figure 2)."""
+
+    kind: Literal["adjustable", "exponential", "constant"] = "adjustable"
+    tc_s: PosFloat = Field(3.0, description="T_c, settling time (Table 2: 3)")
+    mu0: PosFloat = Field(0.8, description="mu_{i,0}(0) (Table 2: 0.8)")
+    mue: PosFloat = Field(0.7, description="mu_{i,e}(0) (Table 2: 0.7)")
+    l: float = Field(1.1, gt=1, description="l_i > 1 (Table 2: 1.1)")
+    l_mu0: float = Field(0.8, gt=0, lt=1, description="l_{mu_{i,0}} (Table 2: 0.8)")
+    l_mue: float = Field(0.8, gt=0, lt=1, description="l_{mu_{i,e}} (Table 2: 0.8)")
+    a: float = Field(2.0, gt=1, description="a > 1 of eq. 8 (not given)")
+    dt_k_s: PosFloat = Field(0.3, description="transition time Delta t_k (not given)")
+    mu_star: PosFloat = Field(0.1, description="mu*, floor (not given)")
+    adapt: bool = Field(True, description="adjust online per eq. 8")
+    alpha: PosFloat = Field(1.5, description="1/s, eq. 9 (not given)")
+    exp_final: PosFloat = Field(0.25, description="mu_e(m) used by eq. 9")
+    scale: PosVec6 = Field([1.0] * 6, description="per-channel multiplier (x, y, z, phi, theta, psi)")
+
+    @model_validator(mode="after")
+    def _order(self) -> BoundaryConfig:
+        if not self.mu0 > self.mue > self.mu_star:
+            raise ValueError(
+                f"need mu0 > mue > mu_star (eq. 8), got {self.mu0} > {self.mue} > {self.mu_star}"
+            )
+        return self
+
+
+class Boundary2Config(Strict):
+    """Phi_{i,2}, the bound on z_{i,2} (Table 2 gives one set of boundary values; see docs/derivation.md)."""
+
+    kind: Literal["adjustable", "exponential", "constant"] = "adjustable"
+    mu0: PosFloat = Field(0.8, description="mu_{i,0}(0) of Phi_{i,2}")
+    mue: PosFloat = Field(0.7, description="mu_{i,e}(0) of Phi_{i,2}")
+    adapt: bool = Field(False, description="adjust Phi_{i,2} online too")
+    scale: PosVec6 = Field([1.0] * 6, description="per-channel multiplier")
+
+    @model_validator(mode="after")
+    def _order(self) -> Boundary2Config:
+        if not self.mu0 > self.mue:
+            raise ValueError(f"need mu0 > mue, got {self.mu0} > {self.mue}")
+        return self
+
+
+class LimitsConfig(Strict):
+    u3_min: NonNeg = Field(4.9, description="m/s^2, floor on u_3 before eq. 51 (g/2)")
+    tilt_max_rad: float = Field(0.6, gt=0, lt=1.5, description="rad, clip of phi_d, theta_d")
+    box_m: PosFloat = Field(50.0, description="m, divergence box half-width")
+
+
+class SensorConfig(Strict):
+    kind: Literal["ideal"] = "ideal"
+
+
+class Config(Strict):
+    """A fully resolved scenario."""
+
+    scenario: str = "custom"
+    duration_s: PosFloat = Field(60.0, description="s (two periods of the 30 s reference)")
+    plant_dt_s: PosFloat = Field(0.001, description="s, RK4 step")
+    control_dt_s: PosFloat = Field(0.001, description="s, controller sample time")
+    seed: Annotated[int, Field(ge=0)] = 0
+    plant: VehicleConfig = VehicleConfig()
+    nominal: VehicleConfig | None = Field(None, description="the controller's vehicle model (default: plant)")
+    reference: ReferenceConfig = ReferenceConfig()
+    disturbance: DisturbanceConfig = DisturbanceConfig()
+    initial: InitialConfig = InitialConfig()
+    quantizer: QuantizerConfig = QuantizerConfig()
+    boundary: BoundaryConfig = BoundaryConfig()
+    boundary2: Boundary2Config = Boundary2Config()
+    limits: LimitsConfig = LimitsConfig()
+    sensor: SensorConfig = SensorConfig()
+    controller: dict = Field(default_factory=dict, description="gains by controller name")
+
+    @model_validator(mode="after")
+    def _steps(self) -> Config:
+        ratio = self.control_dt_s / self.plant_dt_s
+        if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+            raise ValueError(
+                f"control_dt_s ({self.control_dt_s}) must be a whole multiple of plant_dt_s ({self.plant_dt_s})"
+            )
+        if self.duration_s < self.control_dt_s:
+            raise ValueError("duration_s must be at least control_dt_s")
+        if self.duration_s / self.control_dt_s > 5e7:
+            raise ValueError("duration_s / control_dt_s must be at most 5e7 samples")
+        return self
+
+
+# ---- controller gains ---------------------------------------------------------------------------------------
+class PidGains(Strict):
+    """Cascaded PID (control/pid.py). Order of every 6-vector: x, y, z, phi, theta, psi."""
+
+    kp: PosVec6 = [6.25, 6.25, 6.25, 256.0, 256.0, 100.0]
+    ki: Annotated[list[NonNeg], Field(min_length=6, max_length=6)] = [1.0, 1.0, 1.5, 20.0, 20.0, 10.0]
+    kd: PosVec6 = [4.5, 4.5, 4.5, 28.8, 28.8, 18.0]
+    i_limit: PosFloat = Field(2.0, description="integrator clamp")
+    att_ref_wn: PosFloat = Field(40.0, description="rad/s, attitude reference filter")
+    att_ref_damping: PosFloat = Field(0.8, description="attitude reference filter damping")
+
+
+class FtaqcGains(Strict):
+    """The proposed controller (control/ftaqc.py). Defaults: Table 2 verbatim; the paper preset changes a few
+    (docs/derivation.md)."""
+
+    k1: PosVec6 = Field([3.0, 3.0, 3.0, 2.0, 2.0, 1.5], description="k_{i,1} (Table 2)")
+    k2: PosVec6 = Field([2.0, 2.0, 2.5, 2.0, 2.0, 1.5], description="k_{i,2} (Table 2)")
+    kd: PosVec6 = Field([1.0] * 6, description="k_{i,d} (Table 2)")
+    delta: PosVec6 = Field([0.1] * 6, description="delta_i of eq. 37 (Table 2)")
+    filter_wn: PosVec6 = Field([1.0] * 6, description="rad/s, zeta_i of eq. 19 (Table 2)")
+    filter_damping: PosVec6 = Field([0.5] * 6, description="p_i of eq. 19 (Table 2)")
+    chi: PosVec6 = Field([1400.0] * 6, description="chi_i of eq. 32 (Table 2)")
+    gamma: PosVec6 = Field([6.0] * 6, description="gamma_i of eq. 32 (Table 2)")
+    rbf_centres: Annotated[list[float], Field(min_length=1, max_length=32)] = Field(
+        [-10.0, -6.0, -2.0, 0.0, 2.0, 6.0, 10.0], description="A_i (Table 2)"
+    )
+    rbf_width: PosFloat = Field(3.0, description="B_i (Table 2)")
+    att_ref_wn: PosFloat = Field(40.0, description="rad/s, filter differentiating phi_d, theta_d")
+    att_ref_damping: PosFloat = Field(0.8, description="its damping")
+    gravity_ff: bool = Field(True, description="feed the known -g of f_3 forward")
+    compensation: bool = Field(True, description="filter compensation signals q (eqs. 20, 25, 33)")
+    rbf: bool = Field(True, description="RBF network term (eqs. 28, 32)")
+    cross_term_sign: Literal[1, -1] = Field(1, description="+1: corrected eq. 31; -1: as printed")
+
+
+class FlsPidGains(Strict):
+    """Fuzzy self-tuning PID (control/fls_pid.py): K = K0 + K_scale * dK per axis."""
+
+    kp: PosVec6 = [6.25, 6.25, 6.25, 256.0, 256.0, 100.0]
+    ki: Annotated[list[NonNeg], Field(min_length=6, max_length=6)] = [1.0, 1.0, 1.5, 20.0, 20.0, 10.0]
+    kd: PosVec6 = [4.5, 4.5, 4.5, 28.8, 28.8, 18.0]
+    kp_scale: Annotated[list[NonNeg], Field(min_length=6, max_length=6)] = [0.5, 0.5, 0.5, 20.0, 20.0, 8.0]
+    ki_scale: Annotated[list[NonNeg], Field(min_length=6, max_length=6)] = [0.1, 0.1, 0.15, 2.0, 2.0, 1.0]
+    kd_scale: Annotated[list[NonNeg], Field(min_length=6, max_length=6)] = [0.3, 0.3, 0.3, 2.0, 2.0, 1.2]
+    e_scale: PosVec6 = Field([10.0, 10.0, 10.0, 20.0, 20.0, 20.0], description="maps e into [-3, 3]")
+    ec_scale: PosVec6 = Field([3.0, 3.0, 3.0, 2.0, 2.0, 2.0], description="maps e-dot into [-3, 3]")
+    i_limit: PosFloat = 2.0
+    att_ref_wn: PosFloat = 40.0
+    att_ref_damping: PosFloat = 0.8
+
+
+GAINS = {"pid": PidGains, "ftaqc": FtaqcGains, "fls-pid": FlsPidGains}

@@ -1,0 +1,104 @@
+"""From a validated :class:`Config` to the flat arrays the compiled engine reads."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from blfquad.control import common as cm
+from blfquad.control.boundary import BP_SIZE, boundary_params
+from blfquad.control.command_filter import filter_params
+from blfquad.plant.params import P_SIZE, Vehicle
+from blfquad.scenarios.disturbance import pack_disturbance
+from blfquad.scenarios.reference import pack_reference
+from blfquad.scenarios.schema import Config, VehicleConfig
+
+
+@dataclass
+class Packed:
+    """Everything one compiled run needs."""
+
+    cid: int
+    cp: np.ndarray
+    cs: np.ndarray
+    pp: np.ndarray
+    dp: np.ndarray
+    rp: np.ndarray
+    x0: np.ndarray
+    f0: np.ndarray
+    n_ctrl: int
+    n_sub: int
+    plant_dt: float
+    box: float
+
+
+def vehicle(vc: VehicleConfig) -> Vehicle:
+    """The plant-side vehicle of a config table."""
+    return Vehicle(**vc.model_dump())
+
+
+def pack_header(cfg: Config, att_ref_wn: float, att_ref_damping: float) -> np.ndarray:
+    """The common controller header (control/common.py ``H_*``)."""
+    nominal = vehicle(cfg.nominal or cfg.plant)
+    h = np.zeros(cm.H_SIZE)
+    h[cm.H_DT] = cfg.control_dt_s
+    h[cm.H_QON] = 1.0 if cfg.quantizer.enabled else 0.0
+    h[cm.H_QPLACE] = 0.0 if cfg.quantizer.placement == "channels" else 1.0
+    h[cm.H_RHO] = cfg.quantizer.rho
+    h[cm.H_UMIN] = cfg.quantizer.u_min
+    h[cm.H_U3MIN] = cfg.limits.u3_min
+    h[cm.H_TILT] = cfg.limits.tilt_max_rad
+    h[cm.H_U1MAX] = 4.0 * nominal.rotor_thrust_max / nominal.mass
+    h[cm.H_U1MIN] = 4.0 * nominal.rotor_thrust_min / nominal.mass
+    h[cm.H_G] = nominal.gravity
+    h[cm.H_ATTF : cm.H_ATTF + 8] = filter_params(att_ref_wn, att_ref_damping, cfg.control_dt_s)
+    h[cm.H_VEH : cm.H_VEH + P_SIZE] = nominal.pack()
+    b, b2 = cfg.boundary, cfg.boundary2
+    h[cm.H_BND1 : cm.H_BND1 + BP_SIZE] = boundary_params(
+        kind=b.kind, Tc=b.tc_s, mu0=b.mu0, mue=b.mue, l=b.l, l_mu0=b.l_mu0, l_mue=b.l_mue, a=b.a,
+        dt_k=b.dt_k_s, mu_star=b.mu_star, adapt=b.adapt, alpha=b.alpha, exp_final=b.exp_final,
+    )
+    h[cm.H_BND2 : cm.H_BND2 + BP_SIZE] = boundary_params(
+        kind=b2.kind, Tc=b.tc_s, mu0=b2.mu0, mue=b2.mue, l=b.l, l_mu0=b.l_mu0, l_mue=b.l_mue, a=b.a,
+        dt_k=b.dt_k_s, mu_star=min(b.mu_star, 0.5 * b2.mue), adapt=b2.adapt, alpha=b.alpha, exp_final=b2.mue,
+    )
+    h[cm.H_BSCALE : cm.H_BSCALE + 6] = b.scale
+    h[cm.H_BSCALE + 6 : cm.H_BSCALE + 12] = b2.scale
+    return h
+
+
+def initial_state(cfg: Config) -> np.ndarray:
+    """The 12-state initial condition of the [initial] table."""
+    i = cfg.initial
+    return np.array([*i.position, *i.euler, *i.velocity, *i.euler_rates], dtype=np.float64)
+
+
+def pack(cfg: Config, controller: str, gains) -> Packed:
+    """Pack config and gains for the compiled engine."""
+    from blfquad.simulation.controllers import REGISTRY
+
+    spec = REGISTRY[controller]
+    header = pack_header(cfg, gains.att_ref_wn, gains.att_ref_damping)
+    cp = spec.pack(header, gains, cfg)
+    cs = spec.init(cp)
+    plant = vehicle(cfg.plant)
+    d = cfg.disturbance
+    r = cfg.reference
+    n_sub = int(round(cfg.control_dt_s / cfg.plant_dt_s))
+    return Packed(
+        cid=spec.cid,
+        cp=cp,
+        cs=cs,
+        pp=plant.pack(),
+        dp=pack_disturbance(d.kind, d.scale, tuple(d.step), d.step_time_s, tuple(d.gust), d.gust_time_s,
+                            d.gust_duration_s),
+        rp=pack_reference(r.kind, r.period_s, r.radius_m, r.height_amp_m, r.altitude_m, r.yaw_amp_rad,
+                          tuple(r.center_m)),
+        x0=initial_state(cfg),
+        f0=np.full(4, plant.hover_thrust_per_rotor),
+        n_ctrl=int(round(cfg.duration_s / cfg.control_dt_s)),
+        n_sub=n_sub,
+        plant_dt=cfg.control_dt_s / n_sub,
+        box=cfg.limits.box_m,
+    )

@@ -1,0 +1,28 @@
+"""The registry of built-in controllers: name -> compiled id, packing and state initialization."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from blfquad.control import pid
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    name: str
+    cid: int
+    pack: Callable  # (header, gains, cfg) -> cp
+    init: Callable  # cp -> cs
+    summary: str
+
+
+def _pack_pid(header: np.ndarray, g, cfg) -> np.ndarray:
+    return pid.pack_pid(header, g.kp, g.ki, g.kd, g.i_limit)
+
+
+REGISTRY: dict[str, ControllerSpec] = {
+    "pid": ControllerSpec("pid", 0, _pack_pid, pid.init_pid, "cascaded PID baseline (position -> attitude)"),
+}

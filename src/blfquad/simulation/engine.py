@@ -1,0 +1,248 @@
+"""The compiled closed loop: a fixed-step RK4 plant (eq. 1) with the controller sampled every control step and
+its rotor commands held in between (zero-order hold).
+
+One call of :func:`run_closed_loop` flies one vehicle from t = 0 for ``n_ctrl`` control samples. Each sample k
+(time t_k = k h): evaluate the reference, measure the state, step the controller (which returns rotor force
+commands), clip them to the rotor limits, then advance the plant ``n_sub`` RK4 steps of ``plant_dt`` (rotor
+forces follow the commands through an optional first-order lag). Per sample it updates running metrics
+(maximum and sum of squares of the tracking errors), counts constraint violations (|z_{i,1}| >= Phi_{i,1} or
+|z_{i,2}| >= Phi_{i,2}), and checks divergence: a non-finite value, a tilt |phi| or |theta| >= 90 degrees, or
+the position leaving the box. Nothing allocates per step; the log is optional (a 0-row array turns it off).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from blfquad.control.common import OUT_ATT, OUT_F, OUT_PHI1, OUT_PHI2, OUT_SIZE, OUT_Z1, OUT_Z2
+from blfquad.control.pid import pid_step
+from blfquad.plant.dynamics import N_STATE, rk4_step
+from blfquad.plant.mixing import forces_to_inputs, relative_rotor_speed
+from blfquad.plant.params import P_FMAX, P_FMIN, P_MOTOR_TAU
+from blfquad.scenarios.reference import REF_SIZE, reference
+
+CONTROLLER_IDS = {"pid": 0}
+
+STATUS_OK = 0
+STATUS_DIVERGED = 1
+STATUS_VIOLATED = 2
+
+# diverged reasons
+WHY_NONE = 0
+WHY_NONFINITE = 1
+WHY_TILT = 2
+WHY_BOX = 3
+
+# log columns
+L_T = 0
+L_X = 1
+L_REF = L_X + N_STATE
+L_OUT = L_REF + REF_SIZE
+L_F = L_OUT + OUT_SIZE
+L_SIZE = L_F + 4
+
+# summary vector returned by run_closed_loop
+R_STATUS = 0
+R_STATUS_K = 1  # sample index of the divergence (or -1)
+R_WHY = 2
+R_FIRST_VIOL_K = 3  # first violating sample (or -1)
+R_VIOL = 4  # number of violating samples
+R_VIOL_CH = 5  # channel (0..5) of the first violation, -1 if none
+R_MIN_MARGIN = 6  # min over samples and channels of (Phi - |z|)/Phi
+R_SAMPLES = 7  # samples flown
+R_SAT = 8  # samples with a rotor command clipped by the rotor limits
+R_MAXE = 9  # 6 max |e|
+R_SSE = 15  # 6 sums of e^2
+R_SIZE = 21
+
+
+@njit(cache=True)
+def controller_step(
+    cid: int, t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray
+) -> None:
+    """Dispatch to a built-in controller by id (CONTROLLER_IDS)."""
+    if cid == 0:
+        pid_step(t, meas, ref, cp, cs, out)
+
+
+@njit(cache=True)
+def tracking_errors(x: np.ndarray, ref: np.ndarray, out: np.ndarray, e: np.ndarray) -> None:
+    """e_{i,1} for the six channels: position and yaw against the reference, roll and pitch against the
+    attitude references the controller extracted (eqs. 49-50), as in Figures 8-9."""
+    e[0] = x[0] - ref[0]
+    e[1] = x[1] - ref[1]
+    e[2] = x[2] - ref[2]
+    e[3] = x[3] - out[OUT_ATT]
+    e[4] = x[4] - out[OUT_ATT + 1]
+    e[5] = x[5] - ref[9]
+
+
+@njit(cache=True)
+def advance_plant(
+    t: float,
+    x: np.ndarray,
+    f: np.ndarray,
+    f_cmd: np.ndarray,
+    n_sub: int,
+    dt: float,
+    pp: np.ndarray,
+    dp: np.ndarray,
+    work: np.ndarray,
+    u: np.ndarray,
+) -> None:
+    """Advance the plant n_sub RK4 steps with the rotor commands held; f follows f_cmd (optional lag)."""
+    tau = pp[P_MOTOR_TAU]
+    decay = np.exp(-dt / tau) if tau > 0.0 else 0.0
+    for s in range(n_sub):
+        for j in range(4):
+            f[j] = f_cmd[j] + (f[j] - f_cmd[j]) * decay
+        forces_to_inputs(f, pp, u)
+        omega = relative_rotor_speed(f, pp)
+        rk4_step(t + s * dt, x, u, omega, dt, pp, dp, work)
+
+
+@njit(cache=True)
+def finish_sample(
+    k: int,
+    x: np.ndarray,
+    f: np.ndarray,
+    ref: np.ndarray,
+    out: np.ndarray,
+    n_sub: int,
+    plant_dt: float,
+    pp: np.ndarray,
+    dp: np.ndarray,
+    box: float,
+    work: np.ndarray,
+    u: np.ndarray,
+    f_cmd: np.ndarray,
+    e: np.ndarray,
+    res: np.ndarray,
+    row: np.ndarray,
+    do_log: bool,
+) -> bool:
+    """Everything after the controller at sample k: clip the rotor commands, update metrics and constraint
+    counts, log, advance the plant over one control interval and check divergence. True means stop."""
+    h = plant_dt * n_sub
+    t = k * h
+    fmin, fmax = pp[P_FMIN], pp[P_FMAX]
+    clipped = False
+    finite = True
+    for j in range(4):
+        c = out[OUT_F + j]
+        if not np.isfinite(c):
+            finite = False
+        if c < fmin:
+            c = fmin
+            clipped = True
+        elif c > fmax:
+            c = fmax
+            clipped = True
+        f_cmd[j] = c
+    if clipped:
+        res[R_SAT] += 1.0
+    tracking_errors(x, ref, out, e)
+    viol = False
+    for i in range(6):
+        ae = abs(e[i])
+        if ae > res[R_MAXE + i]:
+            res[R_MAXE + i] = ae
+        res[R_SSE + i] += e[i] * e[i]
+        for z, phi in ((out[OUT_Z1 + i], out[OUT_PHI1 + i]), (out[OUT_Z2 + i], out[OUT_PHI2 + i])):
+            if np.isfinite(phi):
+                margin = (phi - abs(z)) / phi
+                if margin < res[R_MIN_MARGIN]:
+                    res[R_MIN_MARGIN] = margin
+                if not abs(z) < phi and not viol:
+                    viol = True
+                    if res[R_FIRST_VIOL_K] < 0.0:
+                        res[R_FIRST_VIOL_K] = k
+                        res[R_VIOL_CH] = i
+    if viol:
+        res[R_VIOL] += 1.0
+    if do_log:
+        row[L_T] = t
+        for j in range(N_STATE):
+            row[L_X + j] = x[j]
+        for j in range(REF_SIZE):
+            row[L_REF + j] = ref[j]
+        for j in range(OUT_SIZE):
+            row[L_OUT + j] = out[j]
+        for j in range(4):
+            row[L_F + j] = f_cmd[j]
+    res[R_SAMPLES] = k + 1
+    if not finite:
+        res[R_STATUS] = STATUS_DIVERGED
+        res[R_STATUS_K] = k
+        res[R_WHY] = WHY_NONFINITE
+        return True
+    advance_plant(t, x, f, f_cmd, n_sub, plant_dt, pp, dp, work, u)
+    why = WHY_NONE
+    for j in range(N_STATE):
+        if not np.isfinite(x[j]):
+            why = WHY_NONFINITE
+    half_pi = 0.5 * np.pi
+    if why == WHY_NONE and (abs(x[3]) >= half_pi or abs(x[4]) >= half_pi):
+        why = WHY_TILT
+    if why == WHY_NONE and (abs(x[0]) > box or abs(x[1]) > box or abs(x[2]) > box):
+        why = WHY_BOX
+    if why != WHY_NONE:
+        res[R_STATUS] = STATUS_DIVERGED
+        res[R_STATUS_K] = k + 1  # the state at t_{k+1} is the bad one
+        res[R_WHY] = why
+        return True
+    return False
+
+
+def new_summary() -> np.ndarray:
+    """A fresh summary vector (``R_*``)."""
+    res = np.zeros(R_SIZE)
+    res[R_STATUS_K] = -1.0
+    res[R_FIRST_VIOL_K] = -1.0
+    res[R_VIOL_CH] = -1.0
+    res[R_MIN_MARGIN] = np.inf
+    return res
+
+
+@njit(cache=True)
+def run_closed_loop(
+    cid: int,
+    cp: np.ndarray,
+    cs: np.ndarray,
+    pp: np.ndarray,
+    dp: np.ndarray,
+    rp: np.ndarray,
+    x: np.ndarray,
+    f: np.ndarray,
+    n_ctrl: int,
+    n_sub: int,
+    plant_dt: float,
+    box: float,
+    log: np.ndarray,
+    res: np.ndarray,
+) -> None:
+    """Fly one vehicle with built-in controller ``cid``; ``x`` (state), ``f`` (rotor forces), ``cs``
+    (controller state) and ``res`` (summary, from :func:`new_summary`) are updated in place. ``log`` has
+    L_SIZE columns and either n_ctrl rows or none."""
+    ref = np.empty(REF_SIZE)
+    out = np.zeros(OUT_SIZE)
+    meas = np.empty(N_STATE)
+    f_cmd = np.empty(4)
+    e = np.empty(6)
+    u = np.empty(4)
+    work = np.empty((5, N_STATE))
+    dummy = np.empty(L_SIZE)
+    h = plant_dt * n_sub
+    do_log = log.shape[0] > 0
+    for k in range(n_ctrl):
+        t = k * h
+        reference(t, rp, ref)
+        for j in range(N_STATE):
+            meas[j] = x[j]
+        controller_step(cid, t, meas, ref, cp, cs, out)
+        row = log[k] if do_log else dummy
+        if finish_sample(k, x, f, ref, out, n_sub, plant_dt, pp, dp, box, work, u, f_cmd, e, res, row, do_log):
+            break
+    if res[R_STATUS] == STATUS_OK and res[R_VIOL] > 0.0:
+        res[R_STATUS] = STATUS_VIOLATED

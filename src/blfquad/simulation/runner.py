@@ -1,0 +1,138 @@
+"""``simulate``: the Python entry point for one flight (compiled controllers, or a user's own object)."""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Protocol
+
+import numpy as np
+
+from blfquad.control import common as cm
+from blfquad.plant.dynamics import N_STATE
+from blfquad.plant.mixing import inputs_to_forces
+from blfquad.scenarios.loader import ConfigError, build_config, controller_gains
+from blfquad.scenarios.reference import REF_SIZE, reference
+from blfquad.scenarios.schema import Config
+from blfquad.simulation import engine as en
+from blfquad.simulation.build import pack, vehicle
+from blfquad.simulation.result import Result
+
+
+class PythonController(Protocol):
+    """A user's own controller, flown on the slower Python path through the same plant.
+
+    ``reset()`` is called once before the flight. ``update(t, state, reference)`` (or ``step``) is called at
+    every control sample with ``state`` the 12-vector [x, y, z, phi, theta, psi, vx, vy, vz, phi_dot,
+    theta_dot, psi_dot] and ``reference`` the 12-vector [x, y, z, vx, vy, vz, ax, ay, az, psi, psi_dot,
+    psi_ddot]; it returns the four inputs (U_1 [m/s^2], U_2, U_3, U_4 [rad/s^2]) of eq. 2, which are mapped to
+    rotor forces with the nominal vehicle and clipped to the rotor limits.
+    """
+
+    def reset(self) -> None: ...
+
+    def update(self, t: float, state: np.ndarray, reference: np.ndarray) -> Any: ...
+
+
+def _version() -> str:
+    from blfquad import __version__
+
+    return __version__
+
+
+def resolve(
+    scenario: str | Config = "paper", controller: str = "ftaqc", sets: list[str] | None = None,
+    seed: int | None = None,
+) -> tuple[Config, Any]:
+    """(config, gains) for a scenario and controller name; raises ConfigError on bad input."""
+    if isinstance(scenario, Config):
+        cfg = scenario
+        if sets:
+            raise ConfigError("sets: pass overrides with a scenario name, not with a Config object")
+    else:
+        cfg = build_config(scenario, sets, seed)
+    gains = controller_gains(cfg.controller, controller)
+    return cfg, gains
+
+
+def resolved_config(cfg: Config, controller: str, gains) -> dict:
+    """The fully resolved config as a plain dict (result.json's ``config``)."""
+    d = cfg.model_dump(mode="json")
+    d["nominal"] = (cfg.nominal or cfg.plant).model_dump(mode="json")
+    d["controller"] = {"name": controller, **gains.model_dump(mode="json")}
+    return d
+
+
+def simulate(
+    scenario: str | Config = "paper",
+    controller: str | PythonController = "ftaqc",
+    sets: list[str] | None = None,
+    seed: int | None = None,
+    log: bool = True,
+) -> Result:
+    """Fly one scenario with one controller and return a :class:`Result`.
+
+    ``scenario`` is a preset name, a TOML path or a :class:`Config`; ``controller`` a built-in name
+    (``blfquad list``) or an object with ``reset()`` and ``update(t, state, reference)``.
+    """
+    if not isinstance(controller, str):
+        return _simulate_python(scenario, controller, sets, seed, log)
+    cfg, gains = resolve(scenario, controller, sets, seed)
+    p = pack(cfg, controller, gains)
+    logarr = np.zeros((p.n_ctrl if log else 0, en.L_SIZE))
+    x, f = p.x0.copy(), p.f0.copy()
+    summary = en.new_summary()
+    t0 = time.perf_counter()
+    en.run_closed_loop(p.cid, p.cp, p.cs, p.pp, p.dp, p.rp, x, f, p.n_ctrl, p.n_sub, p.plant_dt, p.box, logarr,
+                       summary)
+    wall = time.perf_counter() - t0
+    return Result(
+        scenario=cfg.scenario, controller=controller, config=resolved_config(cfg, controller, gains),
+        summary=summary, log=logarr, transmissions=int(p.cs[cm.S_TRANS]), wall_time_s=wall, version=_version(),
+    )
+
+
+def _simulate_python(scenario, ctrl: PythonController, sets, seed, log: bool) -> Result:
+    """The slower path for a user's controller: the same plant, limits, metrics and divergence checks."""
+    cfg, gains = resolve(scenario, "pid", sets, seed)
+    p = pack(cfg, "pid", gains)  # plant, reference, disturbance, monitor boundary: as for any controller
+    update = getattr(ctrl, "update", None) or getattr(ctrl, "step", None)
+    if update is None or not hasattr(ctrl, "reset"):
+        raise ConfigError("controller: a Python controller needs reset() and update(t, state, reference)")
+    ctrl.reset()
+    summary = en.new_summary()
+    logarr = np.zeros((p.n_ctrl if log else 0, en.L_SIZE))
+    x, f = p.x0.copy(), p.f0.copy()
+    ref = np.empty(REF_SIZE)
+    out = np.zeros(cm.OUT_SIZE)
+    work = np.empty((5, N_STATE))
+    u = np.empty(4)
+    f_cmd = np.empty(4)
+    e = np.empty(6)
+    dummy = np.empty(en.L_SIZE)
+    nominal = vehicle(cfg.nominal or cfg.plant).pack()
+    h = cfg.control_dt_s
+    t0 = time.perf_counter()
+    for k in range(p.n_ctrl):
+        t = k * h
+        reference(t, p.rp, ref)
+        cmd = np.asarray(update(t, x.copy(), ref.copy()), dtype=np.float64).reshape(-1)
+        if cmd.shape != (4,):
+            raise ConfigError(f"controller.update: must return 4 values (U_1..U_4), got shape {cmd.shape}")
+        out[:] = 0.0
+        out[cm.OUT_U : cm.OUT_U + 4] = cmd
+        out[cm.OUT_ATT : cm.OUT_ATT + 2] = 0.0
+        inputs_to_forces(cmd, nominal, out[cm.OUT_F : cm.OUT_F + 4])
+        e1 = np.array([x[0] - ref[0], x[1] - ref[1], x[2] - ref[2], x[3], x[4], x[5] - ref[9]])
+        cm.monitor_constraints(t, e1, p.cp, p.cs, out)
+        row = logarr[k] if log else dummy
+        if en.finish_sample(k, x, f, ref, out, p.n_sub, p.plant_dt, p.pp, p.dp, p.box, work, u, f_cmd, e,
+                            summary, row, log):
+            break
+    wall = time.perf_counter() - t0
+    if summary[en.R_STATUS] == en.STATUS_OK and summary[en.R_VIOL] > 0:
+        summary[en.R_STATUS] = en.STATUS_VIOLATED
+    name = type(ctrl).__name__
+    conf = resolved_config(cfg, "pid", gains)
+    conf["controller"] = {"name": name, "python": True}
+    return Result(scenario=cfg.scenario, controller=name, config=conf, summary=summary, log=logarr,
+                  transmissions=0, wall_time_s=wall, version=_version())
