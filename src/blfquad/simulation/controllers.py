@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from blfquad.control import pid
+from blfquad.control import ftaqc, pid
 
 
 @dataclass(frozen=True)
@@ -24,5 +24,9 @@ def _pack_pid(header: np.ndarray, g, cfg) -> np.ndarray:
 
 
 REGISTRY: dict[str, ControllerSpec] = {
+    "ftaqc": ControllerSpec(
+        "ftaqc", 1, ftaqc.pack_ftaqc, ftaqc.init_ftaqc,
+        "the proposed finite-time adaptive quantized BLF controller (Section 3)",
+    ),
     "pid": ControllerSpec("pid", 0, _pack_pid, pid.init_pid, "cascaded PID baseline (position -> attitude)"),
 }

@@ -16,13 +16,14 @@ import numpy as np
 from numba import njit
 
 from blfquad.control.common import OUT_ATT, OUT_F, OUT_PHI1, OUT_PHI2, OUT_SIZE, OUT_Z1, OUT_Z2
+from blfquad.control.ftaqc import ftaqc_step
 from blfquad.control.pid import pid_step
 from blfquad.plant.dynamics import N_STATE, rk4_step
 from blfquad.plant.mixing import forces_to_inputs, relative_rotor_speed
 from blfquad.plant.params import P_FMAX, P_FMIN, P_MOTOR_TAU
 from blfquad.scenarios.reference import REF_SIZE, reference
 
-CONTROLLER_IDS = {"pid": 0}
+CONTROLLER_IDS = {"pid": 0, "ftaqc": 1}
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
@@ -64,6 +65,8 @@ def controller_step(
     """Dispatch to a built-in controller by id (CONTROLLER_IDS)."""
     if cid == 0:
         pid_step(t, meas, ref, cp, cs, out)
+    elif cid == 1:
+        ftaqc_step(t, meas, ref, cp, cs, out)
 
 
 @njit(cache=True)

@@ -1,0 +1,228 @@
+"""The proposed controller ``ftaqc``: finite-time adaptive quantized control with the adjustable barrier.
+
+Per channel i = 1..6 (x, y, z, phi, theta, psi), with x_{i,1} the position or angle and x_{i,2} its rate, one
+control sample does (Section 3; every departure from the printed equations is in docs/derivation.md):
+
+1. e_{i,1} = x_{i,1} - Xi_{i,d}; z_{i,1} = e_{i,1} - q_{i,1}                               (eqs. 18, 20)
+2. Phi_{i,1}, Phi_{i,1}-dot from the adjustable boundary, adjusted online on |z_{i,1}|       (eqs. 7-8)
+3. alpha_{i,1} = -k_{i,1} e_{i,1} + Xi_{i,d}-dot + z_{i,1} Phi_{i,1}-dot / Phi_{i,1}           (eq. 24)
+4. xi_i, xi_i-dot: the command filter's output and rate for the input alpha_{i,1}            (eq. 19)
+5. e_{i,2} = x_{i,2} - xi_i; z_{i,2} = e_{i,2} - q_{i,2}; Phi_{i,2} (not adjusted by default) (eqs. 18, 20)
+6. eta_i = z_{i,2} / (Phi_{i,2}^2 - z_{i,2}^2)                                               (eq. 38)
+7. Delta_i = k_{i,2} e_{i,2} + (Phi_{i,2}^2 - z_{i,2}^2) z_{i,1} / (Phi_{i,1}^2 - z_{i,1}^2) + k_{i,d} eta_i
+             + W_i^T phi(X_i) + f_i^known - z_{i,2} Phi_{i,2}-dot / Phi_{i,2} - xi_i-dot          (eq. 31)
+   with the cross term's sign corrected (+, not the printed -) and f^known = -g on the z channel (the known
+   part of f_3 in eq. 3) when ``gravity_ff`` is on;
+8. u_i = -eta_i Delta_i^2 / ((1 - kappa) sqrt(eta_i^2 Delta_i^2 + delta_i^2))                   (eq. 37)
+9. W_i adapted by the exact discrete solution of eq. 32; q_{i,1} by eq. 25 (exact for its linear part);
+   q_{i,2}-dot = -k_{i,2} q_{i,2} (eq. 33 as resolved: q_{i,2} stays 0 from q_{i,2}(0) = 0).
+
+The position channels' u_1..u_3 go through the quantizer and eqs. 49-51 to (phi_d, theta_d, U_1); the attitude
+channels track the filtered phi_d, theta_d (control/common.py). Ablation flags switch the compensation, the
+RBF term and the gravity feed-forward off; the boundary kind and the quantizer are config switches.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from blfquad.control.boundary import BP_SIZE, BS_SIZE, boundary_step
+from blfquad.control.command_filter import FP_SIZE, FS_SIZE, filter_advance, filter_output, filter_params
+from blfquad.control.common import (
+    H_BND1,
+    H_BND2,
+    H_BSCALE,
+    H_DT,
+    H_G,
+    H_SIZE,
+    H_TILT,
+    H_U3MIN,
+    OUT_ATT,
+    OUT_PHI1,
+    OUT_PHI2,
+    OUT_UQ,
+    OUT_URAW,
+    OUT_Z1,
+    OUT_Z2,
+    S_BND1,
+    S_BND2,
+    S_SIZE,
+    attitude_reference,
+    finish,
+    init_common_state,
+    quantize_channel,
+)
+from blfquad.control.extraction import extract_attitude
+from blfquad.control.rbf import rbf_adapt, rbf_basis, rbf_output
+
+MAX_NODES = 32
+
+# ---- parameters after the common header -------------------------------------------------------------------
+F_K1 = H_SIZE
+F_K2 = F_K1 + 6
+F_KD = F_K2 + 6
+F_DELTA = F_KD + 6
+F_CHI = F_DELTA + 6
+F_GAMMA = F_CHI + 6
+F_FP = F_GAMMA + 6  # 6 command filters, FP_SIZE each
+F_KAPPA = F_FP + 6 * FP_SIZE  # the quantizer's delta = (1 - rho)/(1 + rho) (the paper's kappa)
+F_NRBF = F_KAPPA + 1
+F_WIDTH = F_NRBF + 1
+F_CENTRES = F_WIDTH + 1
+F_GRAV = F_CENTRES + MAX_NODES
+F_COMP = F_GRAV + 1
+F_RBF = F_COMP + 1
+F_SIGN = F_RBF + 1  # sign of eq. 31's cross term: +1 corrected, -1 printed
+CP_SIZE = F_SIGN + 1
+
+# ---- state after the common header ------------------------------------------------------------------------
+G_FS = S_SIZE  # 6 command filter states
+G_Q1 = G_FS + 6 * FS_SIZE
+G_Q2 = G_Q1 + 6
+G_W = G_Q2 + 6  # 6 x MAX_NODES weights
+G_PHI = G_W + 6 * MAX_NODES  # scratch: basis values
+G_X = G_PHI + MAX_NODES  # scratch: network input
+CS_SIZE = G_X + 2
+
+BARRIER_EPS = 1e-9  # floor on Phi^2 - z^2 relative to Phi^2, so a violated barrier stays finite (and is counted)
+
+
+def pack_ftaqc(header: np.ndarray, g, cfg) -> np.ndarray:
+    """Parameter vector of ``ftaqc`` from the common header and the gains (FtaqcGains)."""
+    cp = np.zeros(CP_SIZE)
+    cp[:H_SIZE] = header
+    cp[F_K1 : F_K1 + 6] = g.k1
+    cp[F_K2 : F_K2 + 6] = g.k2
+    cp[F_KD : F_KD + 6] = g.kd
+    cp[F_DELTA : F_DELTA + 6] = g.delta
+    cp[F_CHI : F_CHI + 6] = g.chi
+    cp[F_GAMMA : F_GAMMA + 6] = g.gamma
+    for i in range(6):
+        cp[F_FP + i * FP_SIZE : F_FP + (i + 1) * FP_SIZE] = filter_params(
+            g.filter_wn[i], g.filter_damping[i], header[H_DT]
+        )
+    rho = cfg.quantizer.rho
+    cp[F_KAPPA] = (1.0 - rho) / (1.0 + rho)
+    cp[F_NRBF] = len(g.rbf_centres)
+    cp[F_WIDTH] = g.rbf_width
+    cp[F_CENTRES : F_CENTRES + len(g.rbf_centres)] = g.rbf_centres
+    cp[F_GRAV] = 1.0 if g.gravity_ff else 0.0
+    cp[F_COMP] = 1.0 if g.compensation else 0.0
+    cp[F_RBF] = 1.0 if g.rbf else 0.0
+    cp[F_SIGN] = float(g.cross_term_sign)
+    return cp
+
+
+def init_ftaqc(cp: np.ndarray) -> np.ndarray:
+    """Fresh state: filters uninitialized (they start at alpha(0)), q = 0, W = 0, boundaries at t = 0."""
+    return init_common_state(cp, CS_SIZE)
+
+
+@njit(cache=True)
+def smoothed_control(eta: float, delta_i: float, big_delta: float, kappa: float) -> float:
+    """Eq. 37: u = -eta Delta^2 / ((1 - kappa) sqrt(eta^2 Delta^2 + delta^2)); eta u <= 0 always."""
+    ed = eta * big_delta
+    return -eta * big_delta * big_delta / ((1.0 - kappa) * np.sqrt(ed * ed + delta_i * delta_i))
+
+
+@njit(cache=True)
+def ftaqc_channel(
+    i: int, t: float, x1: float, x2: float, xd: float, xd_dot: float, f_known: float,
+    cp: np.ndarray, cs: np.ndarray, out: np.ndarray,
+) -> float:
+    """One channel of the scheme (steps 1-9 of the module docstring); returns u_i before quantization."""
+    h = cp[H_DT]
+    k1, k2, kd = cp[F_K1 + i], cp[F_K2 + i], cp[F_KD + i]
+    comp = cp[F_COMP] != 0.0
+    q1 = cs[G_Q1 + i]
+    q2 = cs[G_Q2 + i]
+    # step 1-2: first error and its barrier (eqs. 18, 20, 7-8)
+    e1 = x1 - xd
+    z1 = e1 - q1
+    sc1 = cp[H_BSCALE + i]
+    bs1 = cs[S_BND1 + i * BS_SIZE : S_BND1 + (i + 1) * BS_SIZE]
+    phi1, phi1d = boundary_step(t, abs(z1) / sc1, cp[H_BND1 : H_BND1 + BP_SIZE], bs1)
+    phi1 *= sc1
+    phi1d *= sc1
+    # step 3: virtual control (eq. 24)
+    alpha = -k1 * e1 + xd_dot + z1 * phi1d / phi1
+    # step 4: command filter (eq. 19)
+    fp = cp[F_FP + i * FP_SIZE : F_FP + (i + 1) * FP_SIZE]
+    fs = cs[G_FS + i * FS_SIZE : G_FS + (i + 1) * FS_SIZE]
+    xi, xi_dot = filter_output(alpha, fp, fs)
+    # step 5: second error and its barrier
+    e2 = x2 - xi
+    z2 = e2 - q2
+    sc2 = cp[H_BSCALE + 6 + i]
+    bs2 = cs[S_BND2 + i * BS_SIZE : S_BND2 + (i + 1) * BS_SIZE]
+    phi2, phi2d = boundary_step(t, abs(z2) / sc2, cp[H_BND2 : H_BND2 + BP_SIZE], bs2)
+    phi2 *= sc2
+    phi2d *= sc2
+    d1 = max(phi1 * phi1 - z1 * z1, BARRIER_EPS * phi1 * phi1)
+    d2 = max(phi2 * phi2 - z2 * z2, BARRIER_EPS * phi2 * phi2)
+    # step 6: eta (eq. 38)
+    eta = z2 / d2
+    # RBF estimate of f_i + d_i (eqs. 14-15, 28), input X_i = (e_{i,1}, x_{i,2})
+    n = int(cp[F_NRBF])
+    w = cs[G_W + i * MAX_NODES : G_W + i * MAX_NODES + n]
+    phi = cs[G_PHI : G_PHI + n]
+    xin = cs[G_X : G_X + 2]
+    xin[0] = e1
+    xin[1] = x2
+    west = 0.0
+    if cp[F_RBF] != 0.0:
+        rbf_basis(xin, cp[F_CENTRES : F_CENTRES + n], cp[F_WIDTH], phi)
+        west = rbf_output(w, phi)
+    # step 7: intermediate law (eq. 31, corrected cross term)
+    big_delta = (
+        k2 * e2
+        + cp[F_SIGN] * d2 * z1 / d1
+        + kd * eta
+        + west
+        + f_known
+        - z2 * phi2d / phi2
+        - xi_dot
+    )
+    # step 8: smoothed actual control (eqs. 37-38)
+    u = smoothed_control(eta, cp[F_DELTA + i], big_delta, cp[F_KAPPA])
+    # step 9: adaptation and compensation for the next sample
+    if cp[F_RBF] != 0.0:
+        rbf_adapt(w, phi, eta, cp[F_CHI + i], cp[F_GAMMA + i], h)
+    if comp:
+        a1 = np.exp(-k1 * h)
+        cs[G_Q1 + i] = a1 * q1 + (1.0 - a1) / k1 * (q2 + xi - alpha)
+        cs[G_Q2 + i] = np.exp(-k2 * h) * q2
+    filter_advance(alpha, fp, fs)
+    out[OUT_Z1 + i] = z1
+    out[OUT_Z2 + i] = z2
+    out[OUT_PHI1 + i] = phi1
+    out[OUT_PHI2 + i] = phi2
+    return u
+
+
+@njit(cache=True)
+def ftaqc_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray,
+               out: np.ndarray) -> None:
+    """One control sample of ``ftaqc``: position channels, extraction, attitude channels, rotor commands."""
+    g_ff = -cp[H_G] if cp[F_GRAV] != 0.0 else 0.0
+    ux = ftaqc_channel(0, t, meas[0], meas[6], ref[0], ref[3], 0.0, cp, cs, out)
+    uy = ftaqc_channel(1, t, meas[1], meas[7], ref[1], ref[4], 0.0, cp, cs, out)
+    uz = ftaqc_channel(2, t, meas[2], meas[8], ref[2], ref[5], g_ff, cp, cs, out)
+    out[OUT_URAW], out[OUT_URAW + 1], out[OUT_URAW + 2] = ux, uy, uz
+    qx = quantize_channel(0, ux, cp, cs)
+    qy = quantize_channel(1, uy, cp, cs)
+    qz = quantize_channel(2, uz, cp, cs)
+    out[OUT_UQ], out[OUT_UQ + 1], out[OUT_UQ + 2] = qx, qy, qz
+    phi_raw, theta_raw, u1 = extract_attitude(qx, qy, qz, ref[9], cp[H_U3MIN], cp[H_TILT])
+    phd, thd, phdd, thdd, _, _ = attitude_reference(phi_raw, theta_raw, cp, cs)
+    out[OUT_ATT], out[OUT_ATT + 1], out[OUT_ATT + 2], out[OUT_ATT + 3] = phd, thd, phdd, thdd
+    u4 = ftaqc_channel(3, t, meas[3], meas[9], phd, phdd, 0.0, cp, cs, out)
+    u5 = ftaqc_channel(4, t, meas[4], meas[10], thd, thdd, 0.0, cp, cs, out)
+    u6 = ftaqc_channel(5, t, meas[5], meas[11], ref[9], ref[10], 0.0, cp, cs, out)
+    out[OUT_URAW + 3], out[OUT_URAW + 4], out[OUT_URAW + 5] = u4, u5, u6
+    q4 = quantize_channel(3, u4, cp, cs)
+    q5 = quantize_channel(4, u5, cp, cs)
+    q6 = quantize_channel(5, u6, cp, cs)
+    out[OUT_UQ + 3], out[OUT_UQ + 4], out[OUT_UQ + 5] = q4, q5, q6
+    finish(u1, q4, q5, q6, cp, cs, out)
