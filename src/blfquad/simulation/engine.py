@@ -17,13 +17,13 @@ from numba import njit
 
 from blfquad.control.common import OUT_ATT, OUT_F, OUT_PHI1, OUT_PHI2, OUT_SIZE, OUT_Z1, OUT_Z2
 from blfquad.control.ftaqc import ftaqc_step
-from blfquad.control.pid import pid_step
+from blfquad.control.pid import fls_pid_step, pid_step
 from blfquad.plant.dynamics import N_STATE, rk4_step
 from blfquad.plant.mixing import forces_to_inputs, relative_rotor_speed
 from blfquad.plant.params import P_FMAX, P_FMIN, P_MOTOR_TAU
 from blfquad.scenarios.reference import REF_SIZE, reference
 
-CONTROLLER_IDS = {"pid": 0, "ftaqc": 1}
+CONTROLLER_IDS = {"pid": 0, "ftaqc": 1, "fls-pid": 2}
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
@@ -67,6 +67,8 @@ def controller_step(
         pid_step(t, meas, ref, cp, cs, out)
     elif cid == 1:
         ftaqc_step(t, meas, ref, cp, cs, out)
+    elif cid == 2:
+        fls_pid_step(t, meas, ref, cp, cs, out)
 
 
 @njit(cache=True)
