@@ -119,6 +119,36 @@ def list_() -> None:
     console.print(tab)
 
 
+@app.command()
+def reproduce(
+    out: Annotated[Path, typer.Option(help="output folder")] = Path("blfquad-out") / "reproduce",
+    set_: Annotated[list[str] | None, typer.Option("--set", help="KEY=VALUE applied to every run (tests)")] = None,
+) -> None:
+    """The paper's experiment: Table 3 (table3.json, table3.md) and Figures 2, 5-12 (PNG)."""
+    from blfquad.analysis.reproduce import PAPER_TABLE3, TABLE_AXES
+    from blfquad.analysis.reproduce import reproduce as run_reproduce
+
+    out_dir = check_out_dir(out)
+    try:
+        with console.status("reproducing the paper's experiment ...") as status:
+            doc = run_reproduce(out_dir, set_ or [], progress=lambda s: status.update(s))
+    except ConfigError as exc:
+        fail(str(exc))
+    tab = Table(title="Table 3: paper (hardware) beside this simulation (MVTE / RMSVTE, m and rad)")
+    tab.add_column("state")
+    for col in ("paper ftaqc", "paper FLS-PID", "sim ftaqc", "sim fls-pid", "sim pid"):
+        tab.add_column(col, justify="right")
+    meas = doc["measured"]
+    for a in TABLE_AXES:
+        cells = [f"{PAPER_TABLE3[c][a]['mvte']:.4f} / {PAPER_TABLE3[c][a]['rmsvte']:.4f}" for c in ("ftaqc", "fls-pid")]
+        cells += [f"{meas[c][a]['mvte']:.4f} / {meas[c][a]['rmsvte']:.4f}" for c in ("ftaqc", "fls-pid", "pid")]
+        tab.add_row(a, *cells)
+    console.print(tab)
+    console.print("status: " + ", ".join(f"{n} {s}" for n, s in doc["status"].items())
+                  + "; barrier violations: " + ", ".join(f"{n} {v}" for n, v in doc["violations"].items()))
+    console.print(f"wrote {len(doc['files'])} files to {out_dir} in {doc['wall_time_s']:.1f} s")
+
+
 def main() -> None:
     """Console-script entry point."""
     try:
