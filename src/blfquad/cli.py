@@ -16,8 +16,12 @@ from rich.table import Table
 
 from blfquad.scenarios.loader import ConfigError
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
-                  help="Finite-time adaptive quantized BLF control of a quadrotor: reproduce, run, compare.")
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="Finite-time adaptive quantized BLF control of a quadrotor: reproduce, run, compare.",
+)
 console = Console()
 err_console = Console(stderr=True)
 
@@ -77,13 +81,17 @@ def run(
     except ConfigError as exc:
         fail(str(exc))
     paths = res.write(out_dir, mat=mat)
-    console.print(metrics_table(f"{res.scenario} / {res.controller} (MVTE, RMSVTE as in Table 3)",
-                                {res.controller: res.metrics}))
+    console.print(
+        metrics_table(f"{res.scenario} / {res.controller} (MVTE, RMSVTE as in Table 3)", {res.controller: res.metrics})
+    )
     c = res.constraints
-    status = res.status + (f" at t = {res.status_time_s:.3f} s ({res.status_detail})" if res.status_time_s
-                           is not None else "")
-    console.print(f"status: {status}; barrier violations: {c['violations']}; "
-                  f"transmissions: {res.transmissions}; wall time {res.wall_time_s:.2f} s")
+    status = res.status + (
+        f" at t = {res.status_time_s:.3f} s ({res.status_detail})" if res.status_time_s is not None else ""
+    )
+    console.print(
+        f"status: {status}; barrier violations: {c['violations']}; "
+        f"transmissions: {res.transmissions}; wall time {res.wall_time_s:.2f} s"
+    )
     for p in paths:
         console.print(f"wrote {p}")
 
@@ -144,8 +152,12 @@ def reproduce(
         cells += [f"{meas[c][a]['mvte']:.4f} / {meas[c][a]['rmsvte']:.4f}" for c in ("ftaqc", "fls-pid", "pid")]
         tab.add_row(a, *cells)
     console.print(tab)
-    console.print("status: " + ", ".join(f"{n} {s}" for n, s in doc["status"].items())
-                  + "; barrier violations: " + ", ".join(f"{n} {v}" for n, v in doc["violations"].items()))
+    console.print(
+        "status: "
+        + ", ".join(f"{n} {s}" for n, s in doc["status"].items())
+        + "; barrier violations: "
+        + ", ".join(f"{n} {v}" for n, v in doc["violations"].items())
+    )
     console.print(f"wrote {len(doc['files'])} files to {out_dir} in {doc['wall_time_s']:.1f} s")
 
 

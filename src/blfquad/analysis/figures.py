@@ -49,11 +49,17 @@ def fig_boundaries(res: Result, path=None, t_end: float = 6.0):
     mue_m = float(adj[-1]) if t[sel][-1] >= b["tc_s"] else b["exp_final"]
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(t[sel], adj, color="tab:red", lw=2, label=r"adjustable $\Phi_{1,1}(t)$, eqs. 7-8 (this run)")
-    bp = boundary_params(kind="exponential", Tc=b["tc_s"], mu0=b["mu0"], mue=b["mue"], alpha=b["alpha"],
-                         exp_final=mue_m)
+    bp = boundary_params(
+        kind="exponential", Tc=b["tc_s"], mu0=b["mu0"], mue=b["mue"], alpha=b["alpha"], exp_final=mue_m
+    )
     bs = boundary_init(bp)
-    ax.plot(t[sel], [boundary_eval(tt, bp, bs)[0] for tt in t[sel]], color="tab:blue", lw=1.5,
-            label=rf"exponential $F(t)$, eq. 9 ($\alpha$ = {b['alpha']} 1/s)")
+    ax.plot(
+        t[sel],
+        [boundary_eval(tt, bp, bs)[0] for tt in t[sel]],
+        color="tab:blue",
+        lw=1.5,
+        label=rf"exponential $F(t)$, eq. 9 ($\alpha$ = {b['alpha']} 1/s)",
+    )
     ax.axhline(b["mu0"] + b["mue"], color="tab:gray", ls="--", label=r"constant $\mu_0(0) + \mu_e(0)$")
     ax.axvline(b["tc_s"], color="k", ls=":", lw=1, label=rf"$T_c$ = {b['tc_s']} s")
     ax.set_xlabel("time [s]")
@@ -87,8 +93,14 @@ def _tracking(results, axes, title, path, att=False):
             t = r.column("t")
             ax.plot(t, r.column(a), color=_color(name), lw=1.1, label=name)
             if att:
-                ax.plot(t, _reference(r, a), color=_color(name), lw=0.8, ls="--",
-                        label=rf"${SYMBOL[a]}_d$ ({name}, eqs. 49-50)")
+                ax.plot(
+                    t,
+                    _reference(r, a),
+                    color=_color(name),
+                    lw=0.8,
+                    ls="--",
+                    label=rf"${SYMBOL[a]}_d$ ({name}, eqs. 49-50)",
+                )
         if not att:
             r0 = next(iter(results.values()))
             ax.plot(r0.column("t"), _reference(r0, a), "k--", lw=1, label="reference")
@@ -102,14 +114,20 @@ def _tracking(results, axes, title, path, att=False):
 
 def fig_tracking_position(results, path=None):
     """Figure 6: tracking of x, y, z, psi."""
-    return _tracking(results, ("x", "y", "z", "psi"), r"Fig. 6: tracking of $x, y, z, \psi$ (Section 4 reference)",
-                     path)
+    return _tracking(
+        results, ("x", "y", "z", "psi"), r"Fig. 6: tracking of $x, y, z, \psi$ (Section 4 reference)", path
+    )
 
 
 def fig_tracking_attitude(results, path=None):
     """Figure 7: tracking of phi, theta (against the extracted references of eqs. 49-50)."""
-    return _tracking(results, ("phi", "theta"), r"Fig. 7: tracking of $\phi, \theta$ (references from eqs. 49-50)",
-                     path, att=True)
+    return _tracking(
+        results,
+        ("phi", "theta"),
+        r"Fig. 7: tracking of $\phi, \theta$ (references from eqs. 49-50)",
+        path,
+        att=True,
+    )
 
 
 def _errors(results, axes, title, path):
@@ -156,25 +174,43 @@ def _barrier(res: Result, axes, title, path, t_end=None):
 
 def fig_barrier_position(res: Result, path=None):
     """Figure 10: z_{i,1} within +/- Phi_{i,1}, i = 1..3."""
-    return _barrier(res, ("x", "y", "z"), rf"Fig. 10: $z_{{i,1}}$ and $\pm\Phi_{{i,1}}$, i = 1..3 ({res.controller})",
-                    path)
+    return _barrier(
+        res,
+        ("x", "y", "z"),
+        rf"Fig. 10: $z_{{i,1}}$ and $\pm\Phi_{{i,1}}$, i = 1..3 ({res.controller})",
+        path,
+    )
 
 
 def fig_barrier_attitude(res: Result, path=None):
     """Figure 11: z_{i,1} within +/- Phi_{i,1}, i = 4..6."""
-    return _barrier(res, ("phi", "theta", "psi"),
-                    rf"Fig. 11: $z_{{i,1}}$ and $\pm\Phi_{{i,1}}$, i = 4..6 ({res.controller})", path)
+    return _barrier(
+        res,
+        ("phi", "theta", "psi"),
+        rf"Fig. 11: $z_{{i,1}}$ and $\pm\Phi_{{i,1}}$, i = 4..6 ({res.controller})",
+        path,
+    )
 
 
 def fig_inputs(results, path=None):
     """Figure 12: the four control inputs U_1..U_4 (eq. 2), as transmitted."""
-    names = [("U1", r"$U_1$ [m/s$^2$]"), ("U2", r"$U_2$ [rad/s$^2$]"), ("U3", r"$U_3$ [rad/s$^2$]"),
-             ("U4", r"$U_4$ [rad/s$^2$]")]
+    names = [
+        ("U1", r"$U_1$ [m/s$^2$]"),
+        ("U2", r"$U_2$ [rad/s$^2$]"),
+        ("U3", r"$U_3$ [rad/s$^2$]"),
+        ("U4", r"$U_4$ [rad/s$^2$]"),
+    ]
     fig, axs = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
     for ax, (col, label) in zip(axs, names, strict=True):
         for k, (name, r) in enumerate(results.items()):
-            ax.plot(r.column("t"), r.column(col), color=_color(name), lw=0.8, alpha=1.0 if k == 0 else 0.6,
-                    label=name)
+            ax.plot(
+                r.column("t"),
+                r.column(col),
+                color=_color(name),
+                lw=0.8,
+                alpha=1.0 if k == 0 else 0.6,
+                label=name,
+            )
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")

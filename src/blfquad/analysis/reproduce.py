@@ -77,9 +77,13 @@ def table3_markdown(doc: dict) -> str:
         "Improvement = FLS-PID minus ftaqc (positive: ftaqc better), and in percent of FLS-PID.",
         f"ftaqc beats fls-pid on {wins} of 8 measured numbers (the paper reports 8 of 8).",
         "",
-        "Status: " + ", ".join(f"{n} {s}" for n, s in doc["status"].items())
-        + "; barrier violations: " + ", ".join(f"{n} {v}" for n, v in doc["violations"].items())
-        + "; transmissions: " + ", ".join(f"{n} {v}" for n, v in doc["transmissions"].items()) + ".",
+        "Status: "
+        + ", ".join(f"{n} {s}" for n, s in doc["status"].items())
+        + "; barrier violations: "
+        + ", ".join(f"{n} {v}" for n, v in doc["violations"].items())
+        + "; transmissions: "
+        + ", ".join(f"{n} {v}" for n, v in doc["transmissions"].items())
+        + ".",
         "",
     ]
     return "\n".join(lines)

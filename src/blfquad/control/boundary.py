@@ -173,9 +173,7 @@ def dip_bound(mu0: float) -> float:
 
 
 @numba.njit(cache=True)
-def transition_coeffs(
-    y0: float, y0d: float, y0dd: float, y1: float, y1d: float, y1dd: float, dt: float
-) -> np.ndarray:
+def transition_coeffs(y0: float, y0d: float, y0dd: float, y1: float, y1d: float, y1dd: float, dt: float) -> np.ndarray:
     """Coefficients ``c_0..c_5`` of the eq. 7 transition quintic in ``s = (t - t_k)/dt`` (Remark 1).
 
     Hermite conditions (``n = 2``): ``P(0) = y0, P'(0) = dt y0d, P''(0) = dt^2 y0dd`` (old branch at ``t_k``)

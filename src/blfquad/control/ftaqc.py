@@ -128,8 +128,16 @@ def smoothed_control(eta: float, delta_i: float, big_delta: float, kappa: float)
 
 @njit(cache=True)
 def ftaqc_channel(
-    i: int, t: float, x1: float, x2: float, xd: float, xd_dot: float, f_known: float,
-    cp: np.ndarray, cs: np.ndarray, out: np.ndarray,
+    i: int,
+    t: float,
+    x1: float,
+    x2: float,
+    xd: float,
+    xd_dot: float,
+    f_known: float,
+    cp: np.ndarray,
+    cs: np.ndarray,
+    out: np.ndarray,
 ) -> float:
     """One channel of the scheme (steps 1-9 of the module docstring); returns u_i before quantization."""
     h = cp[H_DT]
@@ -175,15 +183,7 @@ def ftaqc_channel(
         rbf_basis(xin, cp[F_CENTRES : F_CENTRES + n], cp[F_WIDTH], phi)
         west = rbf_output(w, phi)
     # step 7: intermediate law (eq. 31, corrected cross term)
-    big_delta = (
-        k2 * e2
-        + cp[F_SIGN] * d2 * z1 / d1
-        + kd * eta
-        + west
-        + f_known
-        - z2 * phi2d / phi2
-        - xi_dot
-    )
+    big_delta = k2 * e2 + cp[F_SIGN] * d2 * z1 / d1 + kd * eta + west + f_known - z2 * phi2d / phi2 - xi_dot
     # step 8: smoothed actual control (eqs. 37-38)
     u = smoothed_control(eta, cp[F_DELTA + i], big_delta, cp[F_KAPPA])
     # step 9: adaptation and compensation for the next sample
@@ -202,8 +202,7 @@ def ftaqc_channel(
 
 
 @njit(cache=True)
-def ftaqc_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray,
-               out: np.ndarray) -> None:
+def ftaqc_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """One control sample of ``ftaqc``: position channels, extraction, attitude channels, rotor commands."""
     g_ff = -cp[H_G] if cp[F_GRAV] != 0.0 else 0.0
     ux = ftaqc_channel(0, t, meas[0], meas[6], ref[0], ref[3], 0.0, cp, cs, out)

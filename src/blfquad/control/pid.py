@@ -1,4 +1,6 @@
-"""Cascaded PID baseline (``pid``) and its fuzzy self-tuning variant (``fls-pid``): a position loop that commands accelerations, the paper's extraction
+"""Cascaded PID baseline (``pid``) and its fuzzy self-tuning variant (``fls-pid``).
+
+A position loop that commands accelerations, the paper's extraction
 (eqs. 49-51), and an attitude loop, on the same pipeline as the proposed controller (control/common.py).
 
 Position, per axis j in (x, y, z), with e = Xi_d - Xi:
@@ -115,9 +117,7 @@ def pid_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np
 
 
 @njit(cache=True)
-def fls_pid_step(
-    t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray
-) -> None:
+def fls_pid_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """One control sample of the fuzzy self-tuning PID (``fls-pid``)."""
     cascade_step(t, meas, ref, cp, cs, out, True)
 

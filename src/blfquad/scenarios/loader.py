@@ -61,9 +61,7 @@ def load_scenario_dict(scenario: str) -> tuple[str, dict]:
         return path.stem, raw
     close = difflib.get_close_matches(scenario, preset_names(), n=1)
     hint = f" (did you mean {close[0]!r}?)" if close else ""
-    raise ConfigError(
-        f"scenario {scenario!r}: not a preset ({', '.join(preset_names())}) nor a .toml file{hint}"
-    )
+    raise ConfigError(f"scenario {scenario!r}: not a preset ({', '.join(preset_names())}) nor a .toml file{hint}")
 
 
 def merge(base: dict, over: dict) -> dict:
@@ -176,8 +174,10 @@ def controller_gains(raw_controller: dict, name: str) -> BaseModel:
     try:
         return model(**merged)
     except ValidationError as exc:
-        prefix = "controller." if set(flat) & {str(e["loc"][0]) for e in exc.errors() if e["loc"]} else (
-            f"controller.{name}."
+        prefix = (
+            "controller."
+            if set(flat) & {str(e["loc"][0]) for e in exc.errors() if e["loc"]}
+            else (f"controller.{name}.")
         )
         raise ConfigError(_format_validation(exc, prefix)) from None
 

@@ -111,9 +111,7 @@ class BoundaryConfig(Strict):
     @model_validator(mode="after")
     def _order(self) -> BoundaryConfig:
         if not self.mu0 > self.mue > self.mu_star:
-            raise ValueError(
-                f"need mu0 > mue > mu_star (eq. 8), got {self.mu0} > {self.mue} > {self.mu_star}"
-            )
+            raise ValueError(f"need mu0 > mue > mu_star (eq. 8), got {self.mu0} > {self.mue} > {self.mu_star}")
         return self
 
 

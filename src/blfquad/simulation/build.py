@@ -56,12 +56,34 @@ def pack_header(cfg: Config, att_ref_wn: float, att_ref_damping: float) -> np.nd
     h[cm.H_VEH : cm.H_VEH + P_SIZE] = nominal.pack()
     b, b2 = cfg.boundary, cfg.boundary2
     h[cm.H_BND1 : cm.H_BND1 + BP_SIZE] = boundary_params(
-        kind=b.kind, Tc=b.tc_s, mu0=b.mu0, mue=b.mue, l=b.l, l_mu0=b.l_mu0, l_mue=b.l_mue, a=b.a,
-        dt_k=b.dt_k_s, mu_star=b.mu_star, adapt=b.adapt, alpha=b.alpha, exp_final=b.exp_final,
+        kind=b.kind,
+        Tc=b.tc_s,
+        mu0=b.mu0,
+        mue=b.mue,
+        l=b.l,
+        l_mu0=b.l_mu0,
+        l_mue=b.l_mue,
+        a=b.a,
+        dt_k=b.dt_k_s,
+        mu_star=b.mu_star,
+        adapt=b.adapt,
+        alpha=b.alpha,
+        exp_final=b.exp_final,
     )
     h[cm.H_BND2 : cm.H_BND2 + BP_SIZE] = boundary_params(
-        kind=b2.kind, Tc=b.tc_s, mu0=b2.mu0, mue=b2.mue, l=b.l, l_mu0=b.l_mu0, l_mue=b.l_mue, a=b.a,
-        dt_k=b.dt_k_s, mu_star=min(b.mu_star, 0.5 * b2.mue), adapt=b2.adapt, alpha=b.alpha, exp_final=b2.mue,
+        kind=b2.kind,
+        Tc=b.tc_s,
+        mu0=b2.mu0,
+        mue=b2.mue,
+        l=b.l,
+        l_mu0=b.l_mu0,
+        l_mue=b.l_mue,
+        a=b.a,
+        dt_k=b.dt_k_s,
+        mu_star=min(b.mu_star, 0.5 * b2.mue),
+        adapt=b2.adapt,
+        alpha=b.alpha,
+        exp_final=b2.mue,
     )
     h[cm.H_BSCALE : cm.H_BSCALE + 6] = b.scale
     h[cm.H_BSCALE + 6 : cm.H_BSCALE + 12] = b2.scale
@@ -91,10 +113,12 @@ def pack(cfg: Config, controller: str, gains) -> Packed:
         cp=cp,
         cs=cs,
         pp=plant.pack(),
-        dp=pack_disturbance(d.kind, d.scale, tuple(d.step), d.step_time_s, tuple(d.gust), d.gust_time_s,
-                            d.gust_duration_s),
-        rp=pack_reference(r.kind, r.period_s, r.radius_m, r.height_amp_m, r.altitude_m, r.yaw_amp_rad,
-                          tuple(r.center_m)),
+        dp=pack_disturbance(
+            d.kind, d.scale, tuple(d.step), d.step_time_s, tuple(d.gust), d.gust_time_s, d.gust_duration_s
+        ),
+        rp=pack_reference(
+            r.kind, r.period_s, r.radius_m, r.height_amp_m, r.altitude_m, r.yaw_amp_rad, tuple(r.center_m)
+        ),
         x0=initial_state(cfg),
         f0=np.full(4, plant.hover_thrust_per_rotor),
         n_ctrl=int(round(cfg.duration_s / cfg.control_dt_s)),

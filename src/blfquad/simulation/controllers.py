@@ -25,11 +25,17 @@ def _pack_pid(header: np.ndarray, g, cfg) -> np.ndarray:
 
 REGISTRY: dict[str, ControllerSpec] = {
     "ftaqc": ControllerSpec(
-        "ftaqc", 1, ftaqc.pack_ftaqc, ftaqc.init_ftaqc,
+        "ftaqc",
+        1,
+        ftaqc.pack_ftaqc,
+        ftaqc.init_ftaqc,
         "the proposed finite-time adaptive quantized BLF controller (Section 3)",
     ),
     "fls-pid": ControllerSpec(
-        "fls-pid", 2, lambda h, g, cfg: pid.pack_fls_pid(h, g), pid.init_pid,
+        "fls-pid",
+        2,
+        lambda h, g, cfg: pid.pack_fls_pid(h, g),
+        pid.init_pid,
         "fuzzy self-tuning PID, the paper's FLS-PID baseline (ref. [30], documented stand-in)",
     ),
     "pid": ControllerSpec("pid", 0, _pack_pid, pid.init_pid, "cascaded PID baseline (position -> attitude)"),

@@ -49,7 +49,10 @@ def log_columns() -> list[tuple[str, str]]:
         out[cm.OUT_PHI1 + i] = (f"Phi1_{AXES[i]}", zunits[i])
         out[cm.OUT_PHI2 + i] = (f"Phi2_{AXES[i]}", z2units[i])
     out[cm.OUT_ATT : cm.OUT_ATT + 4] = [
-        ("phi_d", "rad"), ("theta_d", "rad"), ("phi_d_dot", "rad/s"), ("theta_d_dot", "rad/s"),
+        ("phi_d", "rad"),
+        ("theta_d", "rad"),
+        ("phi_d_dot", "rad/s"),
+        ("theta_d_dot", "rad/s"),
     ]
     cols += out
     cols += [(f"f{j + 1}", "N") for j in range(4)]

@@ -40,7 +40,9 @@ def _version() -> str:
 
 
 def resolve(
-    scenario: str | Config = "paper", controller: str = "ftaqc", sets: list[str] | None = None,
+    scenario: str | Config = "paper",
+    controller: str = "ftaqc",
+    sets: list[str] | None = None,
     seed: int | None = None,
 ) -> tuple[Config, Any]:
     """(config, gains) for a scenario and controller name; raises ConfigError on bad input."""
@@ -82,12 +84,17 @@ def simulate(
     x, f = p.x0.copy(), p.f0.copy()
     summary = en.new_summary()
     t0 = time.perf_counter()
-    en.run_closed_loop(p.cid, p.cp, p.cs, p.pp, p.dp, p.rp, x, f, p.n_ctrl, p.n_sub, p.plant_dt, p.box, logarr,
-                       summary)
+    en.run_closed_loop(p.cid, p.cp, p.cs, p.pp, p.dp, p.rp, x, f, p.n_ctrl, p.n_sub, p.plant_dt, p.box, logarr, summary)
     wall = time.perf_counter() - t0
     return Result(
-        scenario=cfg.scenario, controller=controller, config=resolved_config(cfg, controller, gains),
-        summary=summary, log=logarr, transmissions=int(p.cs[cm.S_TRANS]), wall_time_s=wall, version=_version(),
+        scenario=cfg.scenario,
+        controller=controller,
+        config=resolved_config(cfg, controller, gains),
+        summary=summary,
+        log=logarr,
+        transmissions=int(p.cs[cm.S_TRANS]),
+        wall_time_s=wall,
+        version=_version(),
     )
 
 
@@ -125,8 +132,9 @@ def _simulate_python(scenario, ctrl: PythonController, sets, seed, log: bool) ->
         e1 = np.array([x[0] - ref[0], x[1] - ref[1], x[2] - ref[2], x[3], x[4], x[5] - ref[9]])
         cm.monitor_constraints(t, e1, p.cp, p.cs, out)
         row = logarr[k] if log else dummy
-        if en.finish_sample(k, x, f, ref, out, p.n_sub, p.plant_dt, p.pp, p.dp, p.box, work, u, f_cmd, e,
-                            summary, row, log):
+        if en.finish_sample(
+            k, x, f, ref, out, p.n_sub, p.plant_dt, p.pp, p.dp, p.box, work, u, f_cmd, e, summary, row, log
+        ):
             break
     wall = time.perf_counter() - t0
     if summary[en.R_STATUS] == en.STATUS_OK and summary[en.R_VIOL] > 0:
@@ -134,5 +142,13 @@ def _simulate_python(scenario, ctrl: PythonController, sets, seed, log: bool) ->
     name = type(ctrl).__name__
     conf = resolved_config(cfg, "pid", gains)
     conf["controller"] = {"name": name, "python": True}
-    return Result(scenario=cfg.scenario, controller=name, config=conf, summary=summary, log=logarr,
-                  transmissions=0, wall_time_s=wall, version=_version())
+    return Result(
+        scenario=cfg.scenario,
+        controller=name,
+        config=conf,
+        summary=summary,
+        log=logarr,
+        transmissions=0,
+        wall_time_s=wall,
+        version=_version(),
+    )

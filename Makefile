@@ -1,0 +1,32 @@
+# The two commands of the README:
+#   make reproduce   set everything up, then run the paper's experiment (blfquad reproduce)
+#   make test        set everything up, then run the linter and the test suite
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+OUT ?= blfquad-out/reproduce
+
+.PHONY: reproduce test setup setup-test bench clean-cache
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+setup: $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e .
+
+setup-test: $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+
+reproduce: setup
+	$(BIN)/blfquad reproduce --out $(OUT)
+
+test: setup-test
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/python -m pytest -q
+
+bench: setup
+	$(BIN)/python benchmarks/bench_closed_loop.py
+
+clean-cache:
+	find src -name '*.nbi' -delete -o -name '*.nbc' -delete
