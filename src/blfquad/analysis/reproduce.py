@@ -35,9 +35,11 @@ TABLE_AXES = ("x", "y", "z", "psi")
 CONTROLLERS = ("ftaqc", "fls-pid", "pid")
 
 
-def table3(results: dict[str, Result]) -> dict:
-    """table3.json: the paper's values and the measured ones (the latter equal each run's result.json)."""
-    return {
+def table3(results: dict[str, Result], tuned: dict[str, Result] | None = None) -> dict:
+    """table3.json: the paper's values and the measured ones (the latter equal each run's result.json).
+    ``measured_equal_budget`` holds the same flights with every controller's gains tuned with one budget
+    (preset ``paper-tuned``, scripts/tune_equal_budget.py)."""
+    doc = {
         "source": "Table 3 of the paper (hardware, QDrone) beside this simulation (paper preset)",
         "paper": PAPER_TABLE3,
         "measured": {n: {a: r.metrics[a] for a in TABLE_AXES} for n, r in results.items()},
@@ -45,6 +47,27 @@ def table3(results: dict[str, Result]) -> dict:
         "violations": {n: r.constraints["violations"] for n, r in results.items()},
         "transmissions": {n: r.transmissions for n, r in results.items()},
     }
+    if tuned:
+        doc["measured_equal_budget"] = {n: {a: r.metrics[a] for a in TABLE_AXES} for n, r in tuned.items()}
+        doc["status_equal_budget"] = {n: r.status for n, r in tuned.items()}
+    return doc
+
+
+def _rows(meas: dict, paper: dict | None) -> tuple[list[str], int]:
+    lines, wins = [], 0
+    for a in TABLE_AXES:
+        for m in ("mvte", "rmsvte"):
+            mf, mb = meas["ftaqc"][a][m], meas["fls-pid"][a][m]
+            wins += mf < mb
+            mp = meas.get("pid", {}).get(a, {}).get(m)
+            pid_cell = f"{mp:.4f}" if mp is not None else "-"
+            cells = [a, m.upper()]
+            if paper is not None:
+                pf, pb = paper["ftaqc"][a][m], paper["fls-pid"][a][m]
+                cells += [f"{pf:.4f}", f"{pb:.4f}", f"{pb - pf:+.4f} ({100 * (1 - pf / pb):+.0f} %)"]
+            cells += [f"{mf:.4f}", f"{mb:.4f}", f"{mb - mf:+.4f} ({100 * (1 - mf / mb):+.0f} %)", pid_cell]
+            lines.append("| " + " | ".join(cells) + " |")
+    return lines, wins
 
 
 def table3_markdown(doc: dict) -> str:
@@ -60,18 +83,8 @@ def table3_markdown(doc: dict) -> str:
         " | measured improvement | measured pid (context) |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    wins = 0
-    for a in TABLE_AXES:
-        for m in ("mvte", "rmsvte"):
-            pf, pb = paper["ftaqc"][a][m], paper["fls-pid"][a][m]
-            mf, mb = meas["ftaqc"][a][m], meas["fls-pid"][a][m]
-            wins += mf < mb
-            mp = meas.get("pid", {}).get(a, {}).get(m)
-            pid_cell = f"{mp:.4f}" if mp is not None else "-"
-            lines.append(
-                f"| {a} | {m.upper()} | {pf:.4f} | {pb:.4f} | {pb - pf:+.4f} ({100 * (1 - pf / pb):+.0f} %) "
-                f"| {mf:.4f} | {mb:.4f} | {mb - mf:+.4f} ({100 * (1 - mf / mb):+.0f} %) | {pid_cell} |"
-            )
+    rows, wins = _rows(meas, paper)
+    lines += rows
     lines += [
         "",
         "Improvement = FLS-PID minus ftaqc (positive: ftaqc better), and in percent of FLS-PID.",
@@ -86,6 +99,25 @@ def table3_markdown(doc: dict) -> str:
         + ".",
         "",
     ]
+    if "measured_equal_budget" in doc:
+        rows, wins_t = _rows(doc["measured_equal_budget"], None)
+        lines += [
+            "## The same flights with every controller tuned on one budget",
+            "",
+            "Preset `paper-tuned` (scripts/tune_equal_budget.py): each controller's gains searched with the same",
+            "budget (40 random + 10 local trials over six gain groups, factors in [1/2, 2]; objective: sum of",
+            "RMSVTE / Table 3 FLS-PID RMSVTE over x, y, z, psi). On an ideal simulated plant higher gains win, so",
+            "these gains are not a recommendation for hardware; they test whether the ranking survives tuning.",
+            "",
+            "| state | metric | ftaqc | fls-pid | improvement | pid (context) |",
+            "|---|---|---|---|---|---|",
+            *rows,
+            "",
+            f"Tuned: ftaqc beats fls-pid on {wins_t} of 8 numbers. Status: "
+            + ", ".join(f"{n} {s}" for n, s in doc["status_equal_budget"].items())
+            + ".",
+            "",
+        ]
     return "\n".join(lines)
 
 
@@ -100,7 +132,11 @@ def reproduce(out: Path, sets: list[str] | None = None, progress: Callable[[str]
         r = simulate("paper", name, sets=sets or [])
         r.write(out / name)
         results[name] = r
-    doc = table3(results)
+    tuned: dict[str, Result] = {}
+    for name in CONTROLLERS:
+        say(f"flying paper-tuned / {name}")
+        tuned[name] = simulate("paper-tuned", name, sets=sets or [], log=False)
+    doc = table3(results, tuned)
     files = [out / "table3.json", out / "table3.md"]
     atomic_write(files[0], (json.dumps(doc, indent=2) + "\n").encode())
     atomic_write(files[1], table3_markdown(doc).encode())

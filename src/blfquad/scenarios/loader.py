@@ -36,13 +36,20 @@ def _read_toml_text(text: str, where: str) -> dict:
         raise ConfigError(f"{where}: malformed TOML: {exc}") from None
 
 
-def load_scenario_dict(scenario: str) -> tuple[str, dict]:
-    """(name, raw dict) of a preset name or a TOML file path."""
+def load_scenario_dict(scenario: str, _depth: int = 0) -> tuple[str, dict]:
+    """(name, raw dict) of a preset name or a TOML file path. A top-level ``inherit = "<preset>"`` key starts
+    from that preset and overrides it."""
     if scenario in preset_names():
         text = (resources.files("blfquad.scenarios") / "presets" / f"{scenario}.toml").read_text()
-        return scenario, _read_toml_text(text, f"preset {scenario}")
-    path = Path(scenario)
-    if path.suffix == ".toml" or path.exists() or "/" in scenario:
+        name, raw = scenario, _read_toml_text(text, f"preset {scenario}")
+    else:
+        path = Path(scenario)
+        if not (path.suffix == ".toml" or path.exists() or "/" in scenario):
+            close = difflib.get_close_matches(scenario, preset_names(), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ConfigError(
+                f"scenario {scenario!r}: not a preset ({', '.join(preset_names())}) nor a .toml file{hint}"
+            )
         if not path.exists():
             raise ConfigError(f"scenario file {scenario}: not found")
         if not path.is_file():
@@ -51,17 +58,16 @@ def load_scenario_dict(scenario: str) -> tuple[str, dict]:
             text = path.read_text()
         except (OSError, UnicodeDecodeError) as exc:
             raise ConfigError(f"scenario file {scenario}: unreadable ({exc.__class__.__name__})") from None
-        raw = _read_toml_text(text, f"scenario file {scenario}")
-        inherit = raw.pop("inherit", None)
-        if inherit is not None:
-            if not isinstance(inherit, str) or inherit not in preset_names():
-                raise ConfigError(f"inherit: must be one of {', '.join(preset_names())}, got {inherit!r}")
-            _, base = load_scenario_dict(inherit)
-            raw = merge(base, raw)
-        return path.stem, raw
-    close = difflib.get_close_matches(scenario, preset_names(), n=1)
-    hint = f" (did you mean {close[0]!r}?)" if close else ""
-    raise ConfigError(f"scenario {scenario!r}: not a preset ({', '.join(preset_names())}) nor a .toml file{hint}")
+        name, raw = path.stem, _read_toml_text(text, f"scenario file {scenario}")
+    inherit = raw.pop("inherit", None)
+    if inherit is not None:
+        if not isinstance(inherit, str) or inherit not in preset_names():
+            raise ConfigError(f"inherit: must be one of {', '.join(preset_names())}, got {inherit!r}")
+        if _depth > 8:
+            raise ConfigError(f"inherit: chain deeper than 8 presets at {inherit!r}")
+        _, base = load_scenario_dict(inherit, _depth + 1)
+        raw = merge(base, raw)
+    return name, raw
 
 
 def merge(base: dict, over: dict) -> dict:

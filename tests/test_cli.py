@@ -1,0 +1,214 @@
+"""The command-line contract of design.md, exercised as a user would: ``python -m blfquad ...`` in a fresh
+process (real exit status, real stderr)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SCHEMA = {
+    "version": str, "scenario": str, "controller": str, "seed": int, "duration_s": float, "plant_dt_s": float,
+    "control_dt_s": float, "status": str, "metrics": dict, "constraints": dict, "quantizer": dict,
+    "wall_time_s": float, "config": dict,
+}  # fmt: skip
+AXES = ("x", "y", "z", "phi", "theta", "psi")
+HEADER_CELL = re.compile(r"^[A-Za-z][A-Za-z0-9_]* \[[^\[\]]+\]$")
+
+
+def blfquad(*args: str, cwd: Path, columns: int | None = None) -> subprocess.CompletedProcess:
+    env = dict(os.environ)
+    env.pop("COLUMNS", None)
+    if columns is not None:
+        env["COLUMNS"] = str(columns)
+    return subprocess.run(
+        [sys.executable, "-m", "blfquad", *args], cwd=cwd, capture_output=True, text=True, timeout=120, env=env
+    )
+
+
+def check_result_json(doc: dict) -> None:
+    for key, typ in SCHEMA.items():
+        assert key in doc, key
+        assert isinstance(doc[key], typ), (key, doc[key])
+    assert "status_time_s" in doc
+    assert set(doc["metrics"]) == set(AXES)
+    for axis in AXES:
+        m = doc["metrics"][axis]
+        assert isinstance(m["mvte"], float) and math.isfinite(m["mvte"])
+        assert isinstance(m["rmsvte"], float) and math.isfinite(m["rmsvte"])
+    assert isinstance(doc["constraints"]["violations"], int)
+    assert "min_margin" in doc["constraints"]
+    assert isinstance(doc["quantizer"]["transmissions"], int)
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory) -> tuple[subprocess.CompletedProcess, Path]:
+    cwd = tmp_path_factory.mktemp("cli")
+    proc = blfquad("run", "paper", "--controller", "pid", "--out", "out", "--set", "duration_s=3", cwd=cwd)
+    return proc, cwd / "out"
+
+
+def read_csv(path: Path) -> tuple[list[str], np.ndarray]:
+    with path.open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+# ---- blfquad run -----------------------------------------------------------------------------------------------
+def test_run_exits_zero_and_writes_result_json_with_every_schema_field(short_run):
+    proc, out = short_run
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stdout + proc.stderr
+    doc = json.loads((out / "result.json").read_text())
+    check_result_json(doc)
+    assert doc["status"] == "ok" and doc["status_time_s"] is None
+    assert doc["scenario"] == "paper" and doc["controller"] == "pid"
+    assert doc["duration_s"] == 3.0 and doc["config"]["duration_s"] == 3.0
+
+
+def test_run_prints_a_summary_naming_status_and_metrics(short_run):
+    proc, _ = short_run
+    assert "MVTE" in proc.stdout and "RMSVTE" in proc.stdout and "status: ok" in proc.stdout
+    assert "result.json" in proc.stdout
+
+
+def test_run_writes_a_trajectory_csv_with_units_and_one_row_per_control_sample(short_run):
+    _, out = short_run
+    header, data = read_csv(out / "trajectory.csv")
+    bad = [h for h in header if not HEADER_CELL.match(h)]
+    assert not bad, bad
+    names = [h.split(" [")[0] for h in header]
+    assert len(set(names)) == len(names)
+    assert {"t", "x", "y", "z", "phi", "theta", "psi", "x_ref", "f1"} <= set(names)
+    doc = json.loads((out / "result.json").read_text())
+    n = round(doc["duration_s"] / doc["control_dt_s"])
+    assert data.shape == (n, len(header)) == (3000, len(header))
+    t = data[:, names.index("t")]
+    np.testing.assert_allclose(t, np.arange(n) * doc["control_dt_s"], atol=1e-12)
+    np.testing.assert_allclose(data[0, [names.index(c) for c in ("x", "y", "z")]], [0.0, 1.5, 2.0])
+    assert header[names.index("x")] == "x [m]" and header[names.index("t")] == "t [s]"
+
+
+def test_run_without_mat_writes_no_mat_file(short_run):
+    _, out = short_run
+    assert not (out / "trajectory.mat").exists()
+
+
+def test_run_with_mat_writes_a_loadable_mat_with_the_csv_columns(tmp_path):
+    import scipy.io
+
+    proc = blfquad("run", "paper", "-c", "pid", "--out", "o", "--set", "duration_s=0.5", "--mat", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    header, data = read_csv(tmp_path / "o" / "trajectory.csv")
+    mat = scipy.io.loadmat(tmp_path / "o" / "trajectory.mat")
+    for j, cell in enumerate(header):
+        name = cell.split(" [")[0]
+        assert name in mat, name
+        np.testing.assert_array_equal(np.ravel(mat[name]), data[:, j])
+
+
+@pytest.mark.xfail(strict=True, reason="atomic_write keeps mkstemp's 0o600 mode instead of honouring the umask")
+def test_output_files_get_the_usual_permissions_of_new_files(short_run, tmp_path):
+    _, out = short_run
+    plain = tmp_path / "plain.txt"
+    plain.write_text("x")
+    assert (out / "result.json").stat().st_mode & 0o777 == plain.stat().st_mode & 0o777
+
+
+def test_run_accepts_a_toml_file_and_set_overrides(tmp_path):
+    (tmp_path / "short.toml").write_text('inherit = "paper"\nduration_s = 0.5\n[disturbance]\nkind = "none"\n')
+    proc = blfquad("run", "short.toml", "-c", "pid", "--out", "o", "--set", "plant.mass=1.4", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((tmp_path / "o" / "result.json").read_text())
+    assert doc["scenario"] == "short" and doc["duration_s"] == 0.5
+    assert doc["config"]["plant"]["mass"] == 1.4 and doc["config"]["disturbance"]["kind"] == "none"
+
+
+def test_full_length_paper_run_with_pid_finishes_ok(tmp_path):
+    proc = blfquad("run", "paper", "--controller", "pid", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((tmp_path / "blfquad-out" / "run" / "result.json").read_text())  # the default --out
+    check_result_json(doc)
+    assert doc["status"] == "ok" and doc["duration_s"] == 60.0 and doc["samples"] == 60_000
+
+
+# ---- blfquad list ----------------------------------------------------------------------------------------------
+def test_list_exits_zero_and_names_presets_controllers_and_keys(tmp_path):
+    proc = blfquad("list", cwd=tmp_path, columns=200)
+    assert proc.returncode == 0, proc.stderr
+    for word in (
+        "paper",
+        "paper-verbatim",
+        "ftaqc",
+        "pid",
+        "plant.mass",
+        "reference.period_s",
+        "quantizer.rho",
+        "controller.ftaqc.k1",
+    ):
+        assert word in proc.stdout, word
+
+
+# ---- bad input: exit 2, one line, no traceback -----------------------------------------------------------------
+BAD = [
+    (["run", "paper", "--set", "plant.mas=1.3"], "plant.mas"),
+    (["run", "paper", "--set", "plant.mass=-1"], "plant.mass"),
+    (["run", "paper", "--set", "reference.kind='spiral'"], "reference.kind"),
+    (["run", "paper", "--set", "duration_s"], "duration_s"),
+    (["run", "paper", "--set", "plant.mass=[1"], "[1"),
+    (["run", "paper", "--set", "plant.mass=nan"], "plant.mass"),
+    (["run", "paper", "--set", "control_dt_s=0.0015"], "control_dt_s"),
+    (["run", "papr"], "papr"),
+    (["run", "absent.toml"], "absent.toml"),
+    (["run", "broken.toml"], "broken.toml"),
+    (["run", "paper", "--controller", "nope"], "nope"),
+    (["run", "paper", "--out", "a_file"], "a_file"),
+    (["run", "paper", "--seed", "-1"], "--seed"),
+]
+BAD_IDS = [
+    "unknown-key", "bad-value", "bad-literal", "set-without-equals", "set-not-toml", "nan", "dt-not-multiple",
+    "unknown-preset", "missing-file", "malformed-file", "unknown-controller", "out-is-a-file", "negative-seed",
+]  # fmt: skip
+
+
+def prepare_bad_inputs(folder: Path) -> None:
+    (folder / "a_file").write_text("not a folder")
+    (folder / "broken.toml").write_text("[plant\nmass = 1.2\n")
+
+
+@pytest.mark.parametrize(("args", "culprit"), BAD, ids=BAD_IDS)
+def test_bad_input_exits_2_with_one_line_naming_the_culprit(tmp_path, monkeypatch, args, culprit):
+    """In-process (typer's CliRunner) for speed; the test below checks one case in a real process."""
+    from typer.testing import CliRunner
+
+    from blfquad.cli import app
+
+    prepare_bad_inputs(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    res = CliRunner().invoke(app, [*args, "--set", "duration_s=0.01"])  # short, should it wrongly run
+    assert res.exit_code == 2, (res.stdout, res.stderr, res.exception)
+    assert isinstance(res.exception, SystemExit)  # not an unexpected exception caught by the runner
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1, res.stderr
+    assert culprit in lines[0] and lines[0].startswith("blfquad: error: ")
+    assert "Traceback" not in res.stdout + res.stderr
+    assert not (tmp_path / "a_file").is_dir() and not list(tmp_path.rglob("result.json"))
+
+
+@pytest.mark.parametrize(("args", "culprit"), [BAD[0], BAD[11]], ids=[BAD_IDS[0], BAD_IDS[11]])
+def test_bad_input_in_a_real_process_exits_2_with_one_stderr_line(tmp_path, args, culprit):
+    prepare_bad_inputs(tmp_path)
+    proc = blfquad(*args, "--set", "duration_s=0.01", cwd=tmp_path)
+    assert proc.returncode == 2, (proc.stdout, proc.stderr)
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert culprit in lines[0]
+    assert "Traceback" not in proc.stdout + proc.stderr

@@ -1,0 +1,269 @@
+"""The config contract (design.md): presets, TOML files and --set overrides resolve into a validated Config;
+every bad input raises ConfigError with a one-line message that names the key."""
+
+from __future__ import annotations
+
+import pytest
+
+from blfquad.scenarios.loader import ConfigError, build_config, controller_gains, preset_names
+
+
+def error_of(scenario="paper", sets=(), controller=None) -> str:
+    """The ConfigError message of building (and, with ``controller``, resolving gains for) a config."""
+    with pytest.raises(ConfigError) as info:
+        cfg = build_config(scenario, list(sets))
+        if controller is not None:
+            controller_gains(cfg.controller, controller)
+    msg = str(info.value)
+    assert msg and "\n" not in msg, f"not one line: {msg!r}"
+    assert "Traceback" not in msg
+    return msg
+
+
+# ---- good input ------------------------------------------------------------------------------------------------
+def test_presets_include_paper_and_paper_verbatim():
+    assert {"paper", "paper-verbatim"} <= set(preset_names())
+
+
+def test_paper_preset_resolves_to_section4_settings():
+    cfg = build_config("paper")
+    assert cfg.scenario == "paper"
+    assert cfg.reference.kind == "paper-helix" and cfg.reference.period_s == 30.0
+    assert cfg.disturbance.kind == "paper" and cfg.disturbance.scale == 1.0
+    assert cfg.plant.mass == 1.2 and cfg.quantizer.rho == 0.9
+
+
+def test_set_plant_mass_overrides_the_vehicle_mass():
+    assert build_config("paper", ["plant.mass=1.4"]).plant.mass == 1.4
+
+
+def test_set_reference_period_overrides_the_period():
+    assert build_config("paper", ["reference.period_s=20"]).reference.period_s == 20.0
+
+
+def test_set_controller_k1_changes_ftaqc_k1_in_the_resolved_gains():
+    default = controller_gains(build_config("paper").controller, "ftaqc").k1
+    cfg = build_config("paper", ["controller.k1=[4,3,3,2,2,1.5]"])
+    assert controller_gains(cfg.controller, "ftaqc").k1 == [4.0, 3.0, 3.0, 2.0, 2.0, 1.5] != default
+
+
+def test_set_controller_k1_as_in_design_md_is_accepted():
+    cfg = build_config("paper", ["controller.k1=[3,3,3,2,2,1.5]"])
+    assert controller_gains(cfg.controller, "ftaqc").k1 == [3.0, 3.0, 3.0, 2.0, 2.0, 1.5]
+
+
+def test_flat_controller_keys_override_the_preset_controller_table():
+    cfg = build_config("paper", ["controller.ftaqc.k2=[1,1,1,1,1,1]", "controller.k2=[5,5,5,5,5,5]"])
+    assert controller_gains(cfg.controller, "ftaqc").k2 == [5.0] * 6
+
+
+def test_preset_controller_table_is_used_for_its_controller():
+    cfg = build_config("paper", ["controller.pid.i_limit=3.5"])
+    assert controller_gains(cfg.controller, "pid").i_limit == 3.5
+
+
+def test_a_bare_word_set_value_is_taken_as_a_string():
+    assert build_config("paper", ["reference.kind=circle"]).reference.kind == "circle"
+
+
+def test_seed_argument_overrides_the_config_seed():
+    assert build_config("paper", ["seed=3"], seed=7).seed == 7
+
+
+def test_a_toml_file_scenario_is_read_and_named_after_its_stem(tmp_path):
+    path = tmp_path / "mine.toml"
+    path.write_text('duration_s = 5.0\n[reference]\nkind = "circle"\nradius_m = 2.0\n')
+    cfg = build_config(str(path), ["reference.radius_m=2.5"])
+    assert cfg.scenario == "mine" and cfg.duration_s == 5.0
+    assert cfg.reference.kind == "circle" and cfg.reference.radius_m == 2.5
+
+
+def test_a_toml_file_can_inherit_a_preset(tmp_path):
+    path = tmp_path / "heavy.toml"
+    path.write_text('inherit = "paper"\n[plant]\nmass = 1.5\n')
+    cfg = build_config(str(path))
+    assert cfg.plant.mass == 1.5 and cfg.reference.period_s == 30.0
+    assert controller_gains(cfg.controller, "ftaqc").filter_wn == [30.0] * 6  # the paper preset's gains
+
+
+# ---- bad keys --------------------------------------------------------------------------------------------------
+def test_unknown_top_level_key_is_named_with_the_nearest_valid_key():
+    msg = error_of(sets=["durations=1"])
+    assert msg.startswith("durations") and "unknown key" in msg and "duration_s" in msg
+
+
+def test_unknown_nested_key_is_named_with_the_nearest_valid_key():
+    msg = error_of(sets=["plant.mas=1.3"])
+    assert msg.startswith("plant.mas:") and "plant.mass" in msg
+
+
+def test_unknown_key_in_the_nominal_vehicle_is_named():
+    assert error_of(sets=["nominal.jxxx=0.01"]).startswith("nominal.jxxx:")
+
+
+def test_unknown_key_in_a_toml_file_is_named(tmp_path):
+    path = tmp_path / "typo.toml"
+    path.write_text("[quantizer]\nrhoo = 0.9\n")
+    msg = error_of(str(path))
+    assert msg.startswith("quantizer.rhoo:") and "quantizer.rho" in msg
+
+
+def test_unknown_controller_gain_is_named():
+    msg = error_of(sets=["controller.k9=[1,1,1,1,1,1]"], controller="ftaqc")
+    assert msg.startswith("controller.k9:") and "unknown" in msg
+
+
+def test_unknown_controller_table_is_named_with_the_nearest_controller():
+    msg = error_of(sets=["controller.ftaqq.k1=[1,1,1,1,1,1]"], controller="ftaqc")
+    assert msg.startswith("controller.ftaqq:") and "controller.ftaqc" in msg
+
+
+# ---- bad values ------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("item", "key"),
+    [
+        ("plant.mass='heavy'", "plant.mass"),
+        ("plant.mass=abc", "plant.mass"),
+        ("quantizer.enabled=3", "quantizer.enabled"),
+        ("initial.position=[1, 2]", "initial.position"),
+        ("reference.kind='spiral'", "reference.kind"),
+        ("seed=1.5", "seed"),
+        ("plant=3", "plant"),
+    ],
+)
+def test_wrong_type_is_refused_naming_the_key(item, key):
+    assert error_of(sets=[item]).startswith(f"{key}:")
+
+
+@pytest.mark.xfail(strict=True, reason="pydantic lax mode coerces TOML booleans to floats and 'yes' to True")
+@pytest.mark.parametrize(
+    ("item", "key"),
+    [("duration_s=true", "duration_s"), ("plant.mass=true", "plant.mass"), ("quantizer.enabled='yes'", "enabled")],
+)
+def test_boolean_for_a_number_or_string_for_a_boolean_is_refused(item, key):
+    assert key in error_of(sets=[item])
+
+
+@pytest.mark.parametrize(
+    ("item", "key", "words"),
+    [
+        ("plant.mass=-1", "plant.mass", "greater than 0"),
+        ("plant.mass=0", "plant.mass", "greater than 0"),
+        ("quantizer.rho=1.5", "quantizer.rho", "less than 1"),
+        ("quantizer.rho=0", "quantizer.rho", "greater than 0"),
+        ("boundary.l=0.9", "boundary.l", "greater than 1"),
+        ("reference.period_s=0", "reference.period_s", "greater than 0"),
+        ("seed=-1", "seed", "greater than or equal to 0"),
+        ("controller.k1=[1,2,3]", "controller.k1", "at least 6"),
+        ("controller.k1=[1,1,1,1,1,-1]", "controller.k1", "greater than 0"),
+    ],
+)
+def test_out_of_range_value_is_refused_naming_the_key(item, key, words):
+    msg = error_of(sets=[item], controller="ftaqc")
+    assert msg.startswith(f"{key}") and words in msg
+
+
+@pytest.mark.parametrize("mu0", ["0.7", "0.5"])
+def test_boundary_mu0_not_above_mue_is_refused(mu0):
+    msg = error_of(sets=[f"boundary.mu0={mu0}"])
+    assert msg.startswith("boundary:") and "mu0 > mue" in msg
+
+
+def test_boundary2_mu0_not_above_mue_is_refused():
+    assert error_of(sets=["boundary2.mu0=0.6"]).startswith("boundary2:")
+
+
+@pytest.mark.parametrize("dt", ["0.0015", "0.0005"])
+def test_control_step_that_is_not_a_whole_multiple_of_the_plant_step_is_refused(dt):
+    msg = error_of(sets=[f"control_dt_s={dt}"])
+    assert "control_dt_s" in msg and "plant_dt_s" in msg and "multiple" in msg
+
+
+def test_control_step_that_is_a_whole_multiple_of_the_plant_step_is_accepted():
+    cfg = build_config("paper", ["control_dt_s=0.005", "plant_dt_s=0.0005"])
+    assert cfg.control_dt_s == 0.005 and cfg.plant_dt_s == 0.0005
+
+
+def test_rotor_thrust_too_small_to_hover_is_refused():
+    msg = error_of(sets=["plant.rotor_thrust_max=2.0"])
+    assert msg.startswith("plant:") and "rotor_thrust_max" in msg
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf", "+inf", "1e400"])
+def test_non_finite_number_is_refused_naming_the_key(value):
+    msg = error_of(sets=[f"plant.mass={value}"])
+    assert "plant.mass" in msg and "finite" in msg
+
+
+def test_non_finite_number_inside_a_list_is_refused_naming_the_element():
+    msg = error_of(sets=["initial.position=[0, nan, 2]"])
+    assert "initial.position[1]" in msg and "finite" in msg
+
+
+def test_non_finite_number_in_a_toml_file_is_refused(tmp_path):
+    path = tmp_path / "nan.toml"
+    path.write_text("[disturbance]\nscale = nan\n")
+    msg = error_of(str(path))
+    assert "disturbance.scale" in msg and "finite" in msg
+
+
+def test_non_finite_controller_gain_is_refused():
+    msg = error_of(sets=["controller.k1=[inf,1,1,1,1,1]"])
+    assert "controller.k1[0]" in msg and "finite" in msg
+
+
+# ---- bad files, names and --set syntax -------------------------------------------------------------------------
+def test_malformed_toml_file_is_refused_naming_the_file(tmp_path):
+    path = tmp_path / "broken.toml"
+    path.write_text("[plant\nmass = 1.2\n")
+    msg = error_of(str(path))
+    assert str(path) in msg and "malformed TOML" in msg
+
+
+def test_missing_toml_file_is_refused_naming_the_file(tmp_path):
+    path = tmp_path / "absent.toml"
+    msg = error_of(str(path))
+    assert str(path) in msg and "not found" in msg
+
+
+def test_a_folder_as_scenario_is_refused(tmp_path):
+    assert "not a file" in error_of(str(tmp_path))
+
+
+def test_a_file_that_inherits_an_unknown_preset_is_refused(tmp_path):
+    path = tmp_path / "child.toml"
+    path.write_text('inherit = "papr"\n')
+    assert error_of(str(path)).startswith("inherit:")
+
+
+def test_unknown_preset_is_refused_naming_it_and_the_presets():
+    msg = error_of("papr")
+    assert "'papr'" in msg and "paper" in msg and "did you mean 'paper'" in msg
+
+
+def test_unknown_controller_is_refused_naming_it_and_the_choices():
+    with pytest.raises(ConfigError) as info:
+        controller_gains(build_config("paper").controller, "ftaqx")
+    msg = str(info.value)
+    assert "'ftaqx'" in msg and "ftaqc" in msg and "pid" in msg and "\n" not in msg
+
+
+def test_set_without_equals_sign_is_refused():
+    msg = error_of(sets=["duration_s"])
+    assert "duration_s" in msg and "KEY=VALUE" in msg
+
+
+@pytest.mark.parametrize("item", ["=3", "plant..mass=1"])
+def test_set_with_an_empty_key_is_refused(item):
+    assert "empty key" in error_of(sets=[item])
+
+
+@pytest.mark.parametrize("value", ["[1", "1.2.3", "{a=", "'unterminated"])
+def test_set_value_that_is_not_toml_is_refused(value):
+    msg = error_of(sets=[f"plant.mass={value}"])
+    assert "not a TOML value" in msg and repr(value) in msg
+
+
+def test_set_through_a_value_that_is_not_a_table_is_refused():
+    msg = error_of(sets=["duration_s.x=1"])
+    assert msg.startswith("--set duration_s.x") and "not a table" in msg
