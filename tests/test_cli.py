@@ -52,7 +52,9 @@ def check_result_json(doc: dict) -> None:
 @pytest.fixture(scope="module")
 def short_run(tmp_path_factory) -> tuple[subprocess.CompletedProcess, Path]:
     cwd = tmp_path_factory.mktemp("cli")
-    proc = blfquad("run", "paper", "--controller", "pid", "--out", "out", "--set", "duration_s=3", cwd=cwd)
+    proc = blfquad(
+        "run", "paper", "--controller", "pid", "--out", "out", "--set", "duration_s=3", "--seed", "3", cwd=cwd
+    )
     return proc, cwd / "out"
 
 
@@ -72,6 +74,7 @@ def test_run_exits_zero_and_writes_result_json_with_every_schema_field(short_run
     assert doc["status"] == "ok" and doc["status_time_s"] is None
     assert doc["scenario"] == "paper" and doc["controller"] == "pid"
     assert doc["duration_s"] == 3.0 and doc["config"]["duration_s"] == 3.0
+    assert doc["seed"] == 3 and doc["samples"] == 3000
 
 
 def test_run_prints_a_summary_naming_status_and_metrics(short_run):

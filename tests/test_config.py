@@ -212,6 +212,19 @@ def test_non_finite_controller_gain_is_refused():
     assert "controller.k1[0]" in msg and "finite" in msg
 
 
+def test_bad_value_in_a_controller_table_is_named_with_its_table():
+    msg = error_of(sets=["controller.pid.kp=[1,2]"], controller="pid")
+    assert msg.startswith("controller.pid.kp:") and "at least 6" in msg
+
+
+@pytest.mark.xfail(
+    strict=True, reason="loader.controller_gains picks the prefix from any flat key, not the reported one"
+)
+def test_bad_table_gain_is_named_with_its_table_even_when_a_flat_gain_is_also_bad():
+    msg = error_of(sets=["controller.pid.kp=[1,2]", "controller.ki=[1]"], controller="pid")
+    assert msg.startswith("controller.pid.kp:")  # got "controller.kp: ...", a key the user never wrote
+
+
 # ---- bad files, names and --set syntax -------------------------------------------------------------------------
 def test_malformed_toml_file_is_refused_naming_the_file(tmp_path):
     path = tmp_path / "broken.toml"
