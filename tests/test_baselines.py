@@ -122,7 +122,8 @@ def test_baseline_monitor_boundary_starts_at_mu0_plus_mue_and_is_constant_after_
     t = res.column("t")
     for axis in AXES:
         phi1 = res.column(f"Phi1_{axis}")
-        assert phi1[0] == pytest.approx(b.mu0 + b.mue, abs=1e-15) == 1.5
+        assert b.mu0 + b.mue == 1.5  # Table 2
+        assert phi1[0] == pytest.approx(b.mu0 + b.mue, abs=1e-15)
         late = phi1[t >= b.tc_s]
         assert np.all(late == late[0])
         # Remark 3: after T_c Phi = mu_e(m), and eq. 8 shrinks mu_e by l_mue per adjustment
@@ -149,13 +150,15 @@ def test_baseline_monitor_is_the_boundary_run_on_the_baselines_own_errors(paper_
 
 
 def test_baseline_monitor_boundary_reacts_to_the_baselines_errors():
-    """Started 1.45 m off the reference, pid's monitor adjusts later than on the nominal flight, and still
-    equals the boundary replayed on that flight's errors."""
+    """Started 1.45 m off the reference, pid's monitor boundary shrinks more slowly than on the nominal flight
+    (eq. 8 triggers on l |z| < Phi), and still equals the boundary replayed on that flight's errors."""
     sets = ["duration_s=5"]
     nominal = blfquad.simulate("paper", "pid", sets=sets)
     offset = blfquad.simulate("paper", "pid", sets=[*sets, "initial.position=[1.45,1.5,2.0]"])
     cfg, gains = resolve("paper", "pid", sets)
     cp = pack(cfg, "pid", gains).cp
     assert offset.column("z1_x")[0] == pytest.approx(1.45)
-    assert not np.array_equal(offset.column("Phi1_x"), nominal.column("Phi1_x"))
+    t = nominal.column("t")
+    late_start = (t > 0.05) & (t < 1.5)
+    assert np.all(offset.column("Phi1_x")[late_start] > nominal.column("Phi1_x")[late_start])
     np.testing.assert_array_equal(replay_boundary(offset, cp, 0, 5.0), offset.column("Phi1_x"))
