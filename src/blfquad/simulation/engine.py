@@ -251,3 +251,16 @@ def run_closed_loop(
             break
     if res[R_STATUS] == STATUS_OK and res[R_VIOL] > 0.0:
         res[R_STATUS] = STATUS_VIOLATED
+
+
+@njit(cache=True)
+def plant_loop(
+    x: np.ndarray, f: np.ndarray, n_ctrl: int, n_sub: int, plant_dt: float, pp: np.ndarray, dp: np.ndarray
+) -> None:
+    """The plant alone for n_ctrl control intervals with rotor forces held (the benchmark's floor)."""
+    work = np.empty((5, N_STATE))
+    u = np.empty(4)
+    f_cmd = f.copy()
+    h = plant_dt * n_sub
+    for k in range(n_ctrl):
+        advance_plant(k * h, x, f, f_cmd, n_sub, plant_dt, pp, dp, work, u)
