@@ -90,7 +90,7 @@ def test_run_writes_a_trajectory_csv_with_units_and_one_row_per_control_sample(s
     assert not bad, bad
     names = [h.split(" [")[0] for h in header]
     assert len(set(names)) == len(names)
-    assert {"t", "x", "y", "z", "phi", "theta", "psi", "x_ref", "f1"} <= set(names)
+    assert {"t", "x", "y", "z", "phi", "theta", "psi", "x_ref", "f1_limited"} <= set(names)
     doc = json.loads((out / "result.json").read_text())
     n = round(doc["duration_s"] / doc["control_dt_s"])
     assert data.shape == (n, len(header)) == (3000, len(header))
@@ -118,7 +118,6 @@ def test_run_with_mat_writes_a_loadable_mat_with_the_csv_columns(tmp_path):
         np.testing.assert_array_equal(np.ravel(mat[name]), data[:, j])
 
 
-@pytest.mark.xfail(strict=True, reason="atomic_write keeps mkstemp's 0o600 mode instead of honouring the umask")
 def test_output_files_get_the_usual_permissions_of_new_files(short_run, tmp_path):
     _, out = short_run
     plain = tmp_path / "plain.txt"

@@ -135,7 +135,6 @@ def test_wrong_type_is_refused_naming_the_key(item, key):
     assert error_of(sets=[item]).startswith(f"{key}:")
 
 
-@pytest.mark.xfail(strict=True, reason="pydantic lax mode coerces TOML booleans to floats and 'yes' to True")
 @pytest.mark.parametrize(
     ("item", "key"),
     [("duration_s=true", "duration_s"), ("plant.mass=true", "plant.mass"), ("quantizer.enabled='yes'", "enabled")],
@@ -217,9 +216,6 @@ def test_bad_value_in_a_controller_table_is_named_with_its_table():
     assert msg.startswith("controller.pid.kp:") and "at least 6" in msg
 
 
-@pytest.mark.xfail(
-    strict=True, reason="loader.controller_gains picks the prefix from any flat key, not the reported one"
-)
 def test_bad_table_gain_is_named_with_its_table_even_when_a_flat_gain_is_also_bad():
     msg = error_of(sets=["controller.pid.kp=[1,2]", "controller.ki=[1]"], controller="pid")
     assert msg.startswith("controller.pid.kp:")  # got "controller.kp: ...", a key the user never wrote

@@ -70,11 +70,18 @@ def run(
     mat: Annotated[bool, typer.Option("--mat", help="also write trajectory.mat (MATLAB)")] = False,
 ) -> None:
     """Fly one scenario; write DIR/result.json and DIR/trajectory.csv; print a summary."""
-    from blfquad.simulation.runner import simulate
+    from blfquad.simulation.runner import resolve, simulate
 
     if seed is not None and seed < 0:
         fail(f"--seed: must be >= 0, got {seed}")
-    out_dir = check_out_dir(out or Path("blfquad-out") / "run")
+    out_path = out or Path("blfquad-out") / "run"
+    if out_path.exists() and not out_path.is_dir():
+        fail(f"--out {out_path}: exists and is not a folder")
+    try:
+        resolve(scenario, controller, set_ or [], seed)  # validate before anything is created
+    except ConfigError as exc:
+        fail(str(exc))
+    out_dir = check_out_dir(out_path)
     try:
         with console.status(f"flying {scenario} with {controller} ..."):
             res = simulate(scenario, controller, sets=set_ or [], seed=seed)

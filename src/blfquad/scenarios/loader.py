@@ -16,7 +16,7 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from blfquad.scenarios.schema import GAINS, Config
+from blfquad.scenarios.schema import GAINS, Config, VehicleConfig
 
 
 class ConfigError(ValueError):
@@ -180,11 +180,8 @@ def controller_gains(raw_controller: dict, name: str) -> BaseModel:
     try:
         return model(**merged)
     except ValidationError as exc:
-        prefix = (
-            "controller."
-            if set(flat) & {str(e["loc"][0]) for e in exc.errors() if e["loc"]}
-            else (f"controller.{name}.")
-        )
+        loc = exc.errors()[0]["loc"]
+        prefix = "controller." if loc and str(loc[0]) in flat else f"controller.{name}."
         raise ConfigError(_format_validation(exc, prefix)) from None
 
 
@@ -200,6 +197,11 @@ def build_config(scenario: str, sets: list[str] | None = None, seed: int | None 
     if not isinstance(controller, dict):
         raise ConfigError("controller: must be a table of gains")
     _check_keys({k: v for k, v in raw.items() if k != "controller"}, Config, "")
+    if isinstance(raw.get("nominal"), dict) and isinstance(raw.get("plant", {}), dict):
+        # a partial [nominal] table starts from the true vehicle, not from Table 1
+        vehicle_keys = set(VehicleConfig.model_fields)
+        base = {k: v for k, v in raw.get("plant", {}).items() if k in vehicle_keys}
+        raw["nominal"] = merge(base, raw["nominal"])
     try:
         return Config(**raw)
     except ValidationError as exc:

@@ -22,7 +22,7 @@ PosVec6 = Annotated[list[PosFloat], Field(min_length=6, max_length=6)]
 class Strict(BaseModel):
     """Base: unknown keys refused, no inf/nan, values validated on assignment."""
 
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, validate_assignment=True)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, validate_assignment=True, strict=True)
 
 
 class VehicleConfig(Strict):
@@ -52,6 +52,27 @@ class VehicleConfig(Strict):
                 f"rotor_thrust_max must exceed mass*gravity/4 = {self.mass * self.gravity / 4:.3g} N (cannot hover)"
             )
         return self
+
+
+class PlantConfig(VehicleConfig):
+    """The true vehicle flown (``[plant]``), its backend and its faults."""
+
+    backend: Literal["native", "rotorpy"] = Field("native", description="native: eq. 1; rotorpy: RotorPy Multirotor")
+    rotorpy_vehicle: Literal["qdrone", "hummingbird", "crazyflie"] = Field(
+        "qdrone", description="RotorPy parameter set (backend rotorpy)"
+    )
+    rotor_fault_index: Annotated[int, Field(ge=0, le=4)] = Field(0, description="rotor that loses effect (0: none)")
+    rotor_fault_time_s: NonNeg = Field(0.0, description="s, when the rotor fault starts")
+    rotor_fault_effectiveness: float = Field(0.8, ge=0, le=1, description="thrust fraction left after the fault")
+
+
+class WindConfig(Strict):
+    """Wind for the RotorPy backend (RotorPy's wind models)."""
+
+    kind: Literal["none", "constant", "sinusoid", "dryden"] = "none"
+    velocity_m_s: Vec3 = Field([0.0, 0.0, 0.0], description="m/s, constant wind or sinusoid offset")
+    amplitude_m_s: Vec3 = Field([0.0, 0.0, 0.0], description="m/s, sinusoid amplitude or Dryden sigma")
+    frequency_hz: Vec3 = Field([0.0, 0.0, 0.0], description="Hz, sinusoid frequency")
 
 
 class ReferenceConfig(Strict):
@@ -138,7 +159,23 @@ class LimitsConfig(Strict):
 
 
 class SensorConfig(Strict):
-    kind: Literal["ideal"] = "ideal"
+    """What the controller sees. ``ideal``: the true state. ``mocap``: motion-capture-like position at
+    ``position_rate_hz`` with noise and latency (velocity from the filtered difference of those samples), and
+    IMU-like attitude and rates every control step with noise (plant/sensing.py)."""
+
+    kind: Literal["ideal", "mocap"] = "ideal"
+    position_rate_hz: PosFloat = Field(120.0, description="Hz, position sample rate (<= control rate)")
+    position_noise_m: NonNeg = Field(0.0005, description="m, std of position noise")
+    position_latency_s: NonNeg = Field(0.01, description="s, position latency (< 0.5 s)")
+    velocity_cutoff_hz: PosFloat = Field(15.0, description="Hz, low-pass on the differenced velocity")
+    attitude_noise_rad: NonNeg = Field(0.002, description="rad, std of attitude noise")
+    rate_noise_rad_s: NonNeg = Field(0.01, description="rad/s, std of body-rate noise")
+
+    @model_validator(mode="after")
+    def _latency(self) -> SensorConfig:
+        if self.position_latency_s >= 0.5:
+            raise ValueError(f"position_latency_s must be < 0.5 s, got {self.position_latency_s}")
+        return self
 
 
 class Config(Strict):
@@ -149,7 +186,7 @@ class Config(Strict):
     plant_dt_s: PosFloat = Field(0.001, description="s, RK4 step")
     control_dt_s: PosFloat = Field(0.001, description="s, controller sample time")
     seed: Annotated[int, Field(ge=0)] = 0
-    plant: VehicleConfig = VehicleConfig()
+    plant: PlantConfig = PlantConfig()
     nominal: VehicleConfig | None = Field(None, description="the controller's vehicle model (default: plant)")
     reference: ReferenceConfig = ReferenceConfig()
     disturbance: DisturbanceConfig = DisturbanceConfig()
@@ -159,6 +196,7 @@ class Config(Strict):
     boundary2: Boundary2Config = Boundary2Config()
     limits: LimitsConfig = LimitsConfig()
     sensor: SensorConfig = SensorConfig()
+    wind: WindConfig = WindConfig()
     controller: dict = Field(default_factory=dict, description="gains by controller name")
 
     @model_validator(mode="after")
@@ -170,6 +208,16 @@ class Config(Strict):
             )
         if self.duration_s < self.control_dt_s:
             raise ValueError("duration_s must be at least control_dt_s")
+        samples = self.duration_s / self.control_dt_s
+        if abs(samples - round(samples)) > 1e-6 * max(1.0, samples):
+            raise ValueError(
+                f"duration_s ({self.duration_s}) must be a whole multiple of control_dt_s ({self.control_dt_s})"
+            )
+        if self.sensor.kind == "mocap" and self.sensor.position_rate_hz > 1.0 / self.control_dt_s + 1e-9:
+            raise ValueError(
+                f"sensor.position_rate_hz ({self.sensor.position_rate_hz}) must be <= the control rate "
+                f"({1.0 / self.control_dt_s:g} Hz)"
+            )
         if self.duration_s / self.control_dt_s > 5e7:
             raise ValueError("duration_s / control_dt_s must be at most 5e7 samples")
         return self

@@ -34,13 +34,14 @@ class Packed:
 
 
 def vehicle(vc: VehicleConfig) -> Vehicle:
-    """The plant-side vehicle of a config table."""
-    return Vehicle(**vc.model_dump())
+    """The physical vehicle of a config table (``[plant]`` or ``[nominal]``)."""
+    fields = set(Vehicle.__dataclass_fields__)
+    return Vehicle(**{k: v for k, v in vc.model_dump().items() if k in fields})
 
 
 def pack_header(cfg: Config, att_ref_wn: float, att_ref_damping: float) -> np.ndarray:
     """The common controller header (control/common.py ``H_*``)."""
-    nominal = vehicle(cfg.nominal or cfg.plant)
+    nominal = vehicle(cfg.nominal or cfg.plant)  # the controller's model: [nominal], else the true vehicle
     h = np.zeros(cm.H_SIZE)
     h[cm.H_DT] = cfg.control_dt_s
     h[cm.H_QON] = 1.0 if cfg.quantizer.enabled else 0.0

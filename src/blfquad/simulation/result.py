@@ -55,7 +55,7 @@ def log_columns() -> list[tuple[str, str]]:
         ("theta_d_dot", "rad/s"),
     ]
     cols += out
-    cols += [(f"f{j + 1}", "N") for j in range(4)]
+    cols += [(f"f{j + 1}_limited", "N") for j in range(4)]  # rotor commands after the rotor limits (lag input)
     assert len(cols) == en.L_SIZE
     return cols
 
@@ -64,6 +64,9 @@ def atomic_write(path: Path, data: bytes) -> None:
     """Write via a temporary file in the same folder and rename: never a half-written file."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    mask = os.umask(0)
+    os.umask(mask)
+    os.fchmod(fd, 0o666 & ~mask)  # the usual mode of a new file, not mkstemp's 0o600
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)

@@ -12,7 +12,7 @@ from blfquad.plant.dynamics import N_STATE
 from blfquad.plant.mixing import inputs_to_forces
 from blfquad.scenarios.loader import ConfigError, build_config, controller_gains
 from blfquad.scenarios.reference import REF_SIZE, reference
-from blfquad.scenarios.schema import Config
+from blfquad.scenarios.schema import Config, VehicleConfig
 from blfquad.simulation import engine as en
 from blfquad.simulation.build import pack, vehicle
 from blfquad.simulation.result import Result
@@ -59,7 +59,8 @@ def resolve(
 def resolved_config(cfg: Config, controller: str, gains) -> dict:
     """The fully resolved config as a plain dict (result.json's ``config``)."""
     d = cfg.model_dump(mode="json")
-    d["nominal"] = (cfg.nominal or cfg.plant).model_dump(mode="json")
+    nom = (cfg.nominal or cfg.plant).model_dump(mode="json")
+    d["nominal"] = {k: v for k, v in nom.items() if k in VehicleConfig.model_fields}
     d["controller"] = {"name": controller, **gains.model_dump(mode="json")}
     return d
 
