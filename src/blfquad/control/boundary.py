@@ -67,7 +67,8 @@ BS_MU0_OLD = 11  # mu_0(k-1), the branch being left
 BS_MUE_OLD = 12  # mu_e(k-1)
 BS_DTK = 13  # dt_k used by the latest transition [s]
 BS_NREFUSED = 14  # count of steps where eq. 8 as printed would adjust but the floor strengthening refused
-BS_SIZE = 15
+BS_SCRATCH = 15  # 12 scratch slots (candidate coefficients, Bernstein work) so the hot path never allocates
+BS_SIZE = 27
 
 TRANSITION_DEGREE = 5  # 2n + 1 with n = 2
 _NPIECES = 16  # sub-intervals for the Bernstein lower bound of the transition quintic
@@ -121,7 +122,7 @@ def boundary_params(
     return bp
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def boundary_init(bp: np.ndarray) -> np.ndarray:
     """Fresh state vector (length ``BS_SIZE``): branch 0 of eq. 7, ``m = 0``, no transition."""
     bs = np.zeros(BS_SIZE, dtype=np.float64)
@@ -133,7 +134,7 @@ def boundary_init(bp: np.ndarray) -> np.ndarray:
     return bs
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def branch_eval(t: float, mu0: float, mue: float, Tc: float) -> tuple[float, float, float]:
     """One branch of eq. 7 and its exact first and second time derivatives (unscaled).
 
@@ -157,7 +158,7 @@ def branch_eval(t: float, mu0: float, mue: float, Tc: float) -> tuple[float, flo
     return phi, phid, phidd
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def dip_bound(mu0: float) -> float:
     """Largest dip of an eq. 7 branch below its ``mue``: ``max_{u in [0,1)} (u - mu0) exp(1 - 1/(1 - u))``.
 
@@ -172,15 +173,16 @@ def dip_bound(mu0: float) -> float:
     return w * w * math.exp(1.0 - 1.0 / w)
 
 
-@numba.njit(cache=True)
-def transition_coeffs(y0: float, y0d: float, y0dd: float, y1: float, y1d: float, y1dd: float, dt: float) -> np.ndarray:
+@numba.njit(cache=True, error_model="numpy")
+def transition_coeffs_into(
+    y0: float, y0d: float, y0dd: float, y1: float, y1d: float, y1dd: float, dt: float, c: np.ndarray
+) -> None:
     """Coefficients ``c_0..c_5`` of the eq. 7 transition quintic in ``s = (t - t_k)/dt`` (Remark 1).
 
     Hermite conditions (``n = 2``): ``P(0) = y0, P'(0) = dt y0d, P''(0) = dt^2 y0dd`` (old branch at ``t_k``)
     and ``P(1) = y1, P'(1) = dt y1d, P''(1) = dt^2 y1dd`` (new branch at ``t_k + dt``); time derivatives are
-    ``P'(s)/dt`` and ``P''(s)/dt^2``.
+    ``P'(s)/dt`` and ``P''(s)/dt^2``. Written into ``c[0:6]`` (no allocation).
     """
-    c = np.zeros(6, dtype=np.float64)
     c[0] = y0
     c[1] = dt * y0d
     c[2] = 0.5 * dt * dt * y0dd
@@ -190,10 +192,17 @@ def transition_coeffs(y0: float, y0d: float, y0dd: float, y1: float, y1d: float,
     c[3] = 10.0 * r0 - 4.0 * r1 + 0.5 * r2
     c[4] = -15.0 * r0 + 7.0 * r1 - r2
     c[5] = 6.0 * r0 - 3.0 * r1 + 0.5 * r2
+
+
+@numba.njit(cache=True, error_model="numpy")
+def transition_coeffs(y0: float, y0d: float, y0dd: float, y1: float, y1d: float, y1dd: float, dt: float) -> np.ndarray:
+    """Coefficients ``c_0..c_5`` of the eq. 7 transition quintic (see :func:`transition_coeffs_into`)."""
+    c = np.zeros(6, dtype=np.float64)
+    transition_coeffs_into(y0, y0d, y0dd, y1, y1d, y1dd, dt, c)
     return c
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _quintic_eval(c: np.ndarray, s: float) -> tuple[float, float, float]:
     """``P(s), P'(s), P''(s)`` of ``sum c_j s^j`` (Horner)."""
     p = c[5]
@@ -214,26 +223,35 @@ def _quintic_eval(c: np.ndarray, s: float) -> tuple[float, float, float]:
     return p, dp, ddp
 
 
-@numba.njit(cache=True)
+_BINOM = np.array(
+    [
+        [1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+        [1.0, 2.0, 1.0, 0.0, 0.0, 0.0],
+        [1.0, 3.0, 3.0, 1.0, 0.0, 0.0],
+        [1.0, 4.0, 6.0, 4.0, 1.0, 0.0],
+        [1.0, 5.0, 10.0, 10.0, 5.0, 1.0],
+    ]
+)
+
+
+@numba.njit(cache=True, error_model="numpy")
 def transition_min_bound(c: np.ndarray) -> float:
+    """Rigorous lower bound of the quintic ``sum c_j s^j`` over ``s in [0, 1]`` (see
+    :func:`transition_min_bound_into`)."""
+    return transition_min_bound_into(c, np.zeros(6))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def transition_min_bound_into(c: np.ndarray, q: np.ndarray) -> float:
     """Rigorous lower bound of the quintic ``sum c_j s^j`` over ``s in [0, 1]``.
 
     On each of 16 equal sub-intervals the polynomial is re-expanded in the Bernstein basis; by the convex
     hull property its values there are ``>=`` the smallest Bernstein coefficient. The bound is exact at the
-    sub-interval ends and is below the true minimum by ``O(16^-2 max|P''|)``.
+    sub-interval ends and is below the true minimum by ``O(16^-2 max|P''|)``. ``q`` is a 6-slot scratch.
     """
-    binom = np.array(
-        [
-            [1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            [1.0, 1.0, 0.0, 0.0, 0.0, 0.0],
-            [1.0, 2.0, 1.0, 0.0, 0.0, 0.0],
-            [1.0, 3.0, 3.0, 1.0, 0.0, 0.0],
-            [1.0, 4.0, 6.0, 4.0, 1.0, 0.0],
-            [1.0, 5.0, 10.0, 10.0, 5.0, 1.0],
-        ]
-    )
+    binom = _BINOM
     h = 1.0 / _NPIECES
-    q = np.zeros(6)
     lo = np.inf
     for piece in range(_NPIECES):
         a0 = piece * h
@@ -257,7 +275,7 @@ def transition_min_bound(c: np.ndarray) -> float:
     return lo
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _adjustable_eval(t: float, bp: np.ndarray, bs: np.ndarray) -> tuple[float, float, float]:
     """Unscaled eq. 7 at ``t`` from the state (old branch before ``t_k``, quintic, then current branch)."""
     Tc = bp[BP_TC]
@@ -273,7 +291,7 @@ def _adjustable_eval(t: float, bp: np.ndarray, bs: np.ndarray) -> tuple[float, f
     return branch_eval(t, bs[BS_MU0], bs[BS_MUE], Tc)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def boundary_eval(t: float, bp: np.ndarray, bs: np.ndarray) -> tuple[float, float, float]:
     """``(Phi, Phi_dot, Phi_ddot)`` at ``t`` for the current state; never adjusts (eqs. 7, 9, constant)."""
     kind = bp[BP_KIND]
@@ -294,8 +312,21 @@ def boundary_eval(t: float, bp: np.ndarray, bs: np.ndarray) -> tuple[float, floa
     return scale * phi, scale * phid, scale * phidd
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def boundary_step(t: float, z_abs: float, bp: np.ndarray, bs: np.ndarray) -> tuple[float, float]:
+    """``(Phi, Phi_dot)`` at ``t``, then the adjustment law of eq. 8 (``bs`` updated in place).
+
+    After ``T_c`` with no transition running, ``Phi = mu_e(m)`` and no adjustment is possible (Remark 3, and
+    ``t_k + a dt_k < T_c`` fails): that case returns at once, inlined into the caller; everything else is
+    :func:`boundary_update`.
+    """
+    if bp[BP_KIND] == KIND_ADJUSTABLE and bs[BS_INTRANS] == 0.0 and t >= bp[BP_TC]:
+        return bp[BP_SCALE] * bs[BS_MUE], 0.0
+    return boundary_update(t, z_abs, bp, bs)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def boundary_update(t: float, z_abs: float, bp: np.ndarray, bs: np.ndarray) -> tuple[float, float]:
     """``(Phi, Phi_dot)`` at ``t``, then the adjustment law of eq. 8 (``bs`` updated in place).
 
     A finished transition (``t >= t_k + dt_k``) is closed first. Then, for the adjustable kind with adaptation
@@ -326,8 +357,9 @@ def boundary_step(t: float, z_abs: float, bp: np.ndarray, bs: np.ndarray) -> tup
         return phi, phid
     y0, y0d, y0dd = branch_eval(t, mu0, mue, Tc)
     y1, y1d, y1dd = branch_eval(t + dtk, mu0n, muen, Tc)
-    c = transition_coeffs(y0, y0d, y0dd, y1, y1d, y1dd, dtk)
-    if not (transition_min_bound(c) > mu_star):
+    c = bs[BS_SCRATCH : BS_SCRATCH + 6]
+    transition_coeffs_into(y0, y0d, y0dd, y1, y1d, y1dd, dtk, c)
+    if not (transition_min_bound_into(c, bs[BS_SCRATCH + 6 : BS_SCRATCH + 12]) > mu_star):
         bs[BS_NREFUSED] += 1.0
         return phi, phid
     bs[BS_MU0_OLD] = mu0

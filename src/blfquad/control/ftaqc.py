@@ -54,7 +54,7 @@ from blfquad.control.common import (
     quantize_channel,
 )
 from blfquad.control.extraction import extract_attitude
-from blfquad.control.rbf import rbf_adapt, rbf_basis, rbf_output
+from blfquad.control.rbf import rbf_adapt_decay, rbf_basis, rbf_output
 
 MAX_NODES = 32
 
@@ -74,7 +74,10 @@ F_GRAV = F_CENTRES + MAX_NODES
 F_COMP = F_GRAV + 1
 F_RBF = F_COMP + 1
 F_SIGN = F_RBF + 1  # sign of eq. 31's cross term: +1 corrected, -1 printed
-CP_SIZE = F_SIGN + 1
+F_EK1 = F_SIGN + 1  # 6 x exp(-k1 h): exact update of eq. 25's linear part
+F_EK2 = F_EK1 + 6  # 6 x exp(-k2 h): q2 of eq. 33 as resolved
+F_EW = F_EK2 + 6  # 6 x exp(-chi gamma h): exact update of eq. 32
+CP_SIZE = F_EW + 6
 
 # ---- state after the common header ------------------------------------------------------------------------
 G_FS = S_SIZE  # 6 command filter states
@@ -111,6 +114,10 @@ def pack_ftaqc(header: np.ndarray, g, cfg) -> np.ndarray:
     cp[F_COMP] = 1.0 if g.compensation else 0.0
     cp[F_RBF] = 1.0 if g.rbf else 0.0
     cp[F_SIGN] = float(g.cross_term_sign)
+    h = header[H_DT]
+    cp[F_EK1 : F_EK1 + 6] = np.exp(-np.asarray(g.k1) * h)
+    cp[F_EK2 : F_EK2 + 6] = np.exp(-np.asarray(g.k2) * h)
+    cp[F_EW : F_EW + 6] = np.exp(-np.asarray(g.chi) * np.asarray(g.gamma) * h)
     return cp
 
 
@@ -119,14 +126,14 @@ def init_ftaqc(cp: np.ndarray) -> np.ndarray:
     return init_common_state(cp, CS_SIZE)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def smoothed_control(eta: float, delta_i: float, big_delta: float, kappa: float) -> float:
     """Eq. 37: u = -eta Delta^2 / ((1 - kappa) sqrt(eta^2 Delta^2 + delta^2)); eta u <= 0 always."""
     ed = eta * big_delta
     return -eta * big_delta * big_delta / ((1.0 - kappa) * np.sqrt(ed * ed + delta_i * delta_i))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ftaqc_channel(
     i: int,
     t: float,
@@ -140,7 +147,6 @@ def ftaqc_channel(
     out: np.ndarray,
 ) -> float:
     """One channel of the scheme (steps 1-9 of the module docstring); returns u_i before quantization."""
-    h = cp[H_DT]
     k1, k2, kd = cp[F_K1 + i], cp[F_K2 + i], cp[F_KD + i]
     comp = cp[F_COMP] != 0.0
     q1 = cs[G_Q1 + i]
@@ -188,11 +194,11 @@ def ftaqc_channel(
     u = smoothed_control(eta, cp[F_DELTA + i], big_delta, cp[F_KAPPA])
     # step 9: adaptation and compensation for the next sample
     if cp[F_RBF] != 0.0:
-        rbf_adapt(w, phi, eta, cp[F_CHI + i], cp[F_GAMMA + i], h)
+        rbf_adapt_decay(w, phi, eta, cp[F_EW + i], cp[F_GAMMA + i])
     if comp:
-        a1 = np.exp(-k1 * h)
+        a1 = cp[F_EK1 + i]
         cs[G_Q1 + i] = a1 * q1 + (1.0 - a1) / k1 * (q2 + xi - alpha)
-        cs[G_Q2 + i] = np.exp(-k2 * h) * q2
+        cs[G_Q2 + i] = cp[F_EK2 + i] * q2
     filter_advance(alpha, fp, fs)
     out[OUT_Z1 + i] = z1
     out[OUT_Z2 + i] = z2
@@ -201,7 +207,7 @@ def ftaqc_channel(
     return u
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ftaqc_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """One control sample of ``ftaqc``: position channels, extraction, attitude channels, rotor commands."""
     g_ff = -cp[H_G] if cp[F_GRAV] != 0.0 else 0.0

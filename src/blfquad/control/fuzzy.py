@@ -103,7 +103,10 @@ _RULES = np.stack([RULE_KP, RULE_KI, RULE_KD])
 _RULES.setflags(write=False)
 
 
-@numba.njit(cache=True)
+SCRATCH_SIZE = 14  # work slots of fuzzy_infer_into (7 clip levels, 7 breakpoints)
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _fuzzify(x: float) -> tuple[int, float]:
     """Clip ``x`` to [-3, 3]; return ``(i, t)``: membership ``1 - t`` of set ``i``, ``t`` of set ``i + 1``."""
     if x < -UNIVERSE:
@@ -117,13 +120,13 @@ def _fuzzify(x: float) -> tuple[int, float]:
     return i, s - i
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _mu(a: float, b: float, t: float) -> float:
     """Aggregated membership on a unit interval: ``max(min(a, 1 - t), min(b, t))``."""
     return max(min(a, 1.0 - t), min(b, t))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _centroid(alpha: np.ndarray, pts: np.ndarray) -> float:
     """Exact centroid over ``[-3, 3]`` of ``max_k min(alpha[k], tri_k(y))``; ``pts``: scratch, length 7."""
     area = 0.0
@@ -166,12 +169,19 @@ def _centroid(alpha: np.ndarray, pts: np.ndarray) -> float:
     return moment / area
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def fuzzy_infer(e_s: float, ec_s: float, rules: np.ndarray, out: np.ndarray) -> None:
+    """Mamdani inference for any stack of rule tables (see :func:`fuzzy_infer_into`)."""
+    fuzzy_infer_into(e_s, ec_s, rules, out, np.empty(SCRATCH_SIZE))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def fuzzy_infer_into(e_s: float, ec_s: float, rules: np.ndarray, out: np.ndarray, scratch: np.ndarray) -> None:
     """Mamdani inference (min AND, min implication, max aggregation, centroid) for any stack of rule tables.
 
     ``rules`` has shape ``(k, 7, 7)`` of output-set indices 0..6; ``out[0:k]`` receives the crisp outputs.
-    Inputs are clipped to ``[-3, 3]``; a NaN input gives NaN outputs.
+    Inputs are clipped to ``[-3, 3]``; a NaN input gives NaN outputs. ``scratch`` has ``SCRATCH_SIZE`` slots
+    (the hot loop passes one, so nothing is allocated per call).
     """
     nt = rules.shape[0]
     if math.isnan(e_s) or math.isnan(ec_s):
@@ -187,7 +197,6 @@ def fuzzy_infer(e_s: float, ec_s: float, rules: np.ndarray, out: np.ndarray) -> 
     w01 = min(mu_e0, tc)
     w10 = min(te, mu_c0)
     w11 = min(te, tc)
-    scratch = np.empty(14)
     alpha = scratch[:7]
     pts = scratch[7:]
     for r in range(nt):
@@ -204,7 +213,7 @@ def fuzzy_infer(e_s: float, ec_s: float, rules: np.ndarray, out: np.ndarray) -> 
         out[r] = _centroid(alpha, pts)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def fuzzy_gains(e_s: float, ec_s: float, out: np.ndarray) -> None:
     """Gain corrections of the fuzzy self-tuning PID: writes ``out[0:3] = dKp, dKi, dKd``.
 
@@ -213,3 +222,9 @@ def fuzzy_gains(e_s: float, ec_s: float, out: np.ndarray) -> None:
     paper's ref. [30]). Each output lies in ``[-8/3, 8/3]``.
     """
     fuzzy_infer(e_s, ec_s, _RULES, out)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def fuzzy_gains_into(e_s: float, ec_s: float, out: np.ndarray, scratch: np.ndarray) -> None:
+    """:func:`fuzzy_gains` with a caller-provided scratch of ``SCRATCH_SIZE`` slots (no allocation)."""
+    fuzzy_infer_into(e_s, ec_s, _RULES, out, scratch)

@@ -39,7 +39,7 @@ from blfquad.control.common import (
     quantize_channel,
 )
 from blfquad.control.extraction import extract_attitude
-from blfquad.control.fuzzy import fuzzy_gains
+from blfquad.control.fuzzy import SCRATCH_SIZE, fuzzy_gains_into
 
 C_KP = H_SIZE  # 6 proportional gains (x, y, z, phi, theta, psi)
 C_KI = C_KP + 6
@@ -56,7 +56,8 @@ CP_SIZE_FUZZY = C_ECS + 6
 
 C_INT = S_SIZE  # 6 integrators
 C_DK = C_INT + 6  # scratch for the fuzzy gain corrections
-CS_SIZE = C_DK + 3
+C_FW = C_DK + 3  # scratch of the fuzzy inference
+CS_SIZE = C_FW + SCRATCH_SIZE
 
 DEFAULT_GAINS = {
     "kp": [6.25, 6.25, 6.25, 256.0, 256.0, 100.0],
@@ -94,7 +95,7 @@ def init_pid(cp: np.ndarray) -> np.ndarray:
     return init_common_state(cp, CS_SIZE)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pid_axis(j: int, e: float, ed: float, ff: float, cp: np.ndarray, cs: np.ndarray, fuzzy: bool) -> float:
     """One PID channel with feed-forward ``ff``; integrates e over the control step. With ``fuzzy`` the
     gains are K = K0 + K_scale * dK, dK from the fuzzy rule base on the scaled (e, e-dot)."""
@@ -103,26 +104,26 @@ def pid_axis(j: int, e: float, ed: float, ff: float, cp: np.ndarray, cs: np.ndar
     kp, ki, kd = cp[C_KP + j], cp[C_KI + j], cp[C_KD + j]
     if fuzzy:
         dk = cs[C_DK : C_DK + 3]
-        fuzzy_gains(e * cp[C_ES + j], ed * cp[C_ECS + j], dk)
+        fuzzy_gains_into(e * cp[C_ES + j], ed * cp[C_ECS + j], dk, cs[C_FW : C_FW + SCRATCH_SIZE])
         kp = max(kp + cp[C_KPS + j] * dk[0], 0.0)
         ki = max(ki + cp[C_KIS + j] * dk[1], 0.0)
         kd = max(kd + cp[C_KDS + j] * dk[2], 0.0)
     return ff + kp * e + kd * ed + ki * cs[C_INT + j]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pid_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """One control sample of the cascaded PID (see the module docstring)."""
     cascade_step(t, meas, ref, cp, cs, out, False)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fls_pid_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """One control sample of the fuzzy self-tuning PID (``fls-pid``)."""
     cascade_step(t, meas, ref, cp, cs, out, True)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cascade_step(
     t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray, fuzzy: bool
 ) -> None:

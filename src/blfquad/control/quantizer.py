@@ -61,13 +61,13 @@ QS_OUT = 1  # last output Q(u), signed
 _MAX_FIX = 4  # bound on the rounding correction of the log-computed level index
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def quantizer_delta(rho: float) -> float:
     """``delta = (1 - rho)/(1 + rho)``: eq. 4's relative half-width (the paper's ``kappa``), eq. 5's bound."""
     return (1.0 - rho) / (1.0 + rho)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _level(n: int, rho: float, u_min: float) -> float:
     """Level ``u_n = rho^(1-n) u_min`` of eq. 4 (``n >= 1``), without intermediate overflow for huge ``n``."""
     e = (1.0 - n) * math.log(rho)  # log of rho^(1-n), >= 0
@@ -79,7 +79,7 @@ def _level(n: int, rho: float, u_min: float) -> float:
     return math.exp(le)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _index(a: float, c: float, rho: float, u_min: float) -> int:
     """The ``n >= 1`` with ``u_n/c < a <= u_{n+1}/c`` (``n = 1`` for ``a <= u_1/c``), ``c >= 1``.
 
@@ -102,14 +102,14 @@ def _index(a: float, c: float, rho: float, u_min: float) -> int:
     return n
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _set(qs: np.ndarray, code: int, out: float) -> float:
     qs[QS_CODE] = code
     qs[QS_OUT] = out
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _rising(a: float, s: float, rho: float, u_min: float, delta: float, qs: np.ndarray) -> float:
     """Output of eq. 4's rising rows for ``|u| = a``.
 
@@ -125,7 +125,7 @@ def _rising(a: float, s: float, rho: float, u_min: float, delta: float, qs: np.n
     return _set(qs, 2 * n, s * un * (1.0 + delta))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _falling(a: float, s: float, rho: float, u_min: float, delta: float, qs: np.ndarray) -> float:
     """Output of eq. 4's falling rows for ``|u| = a``: 0 on ``[0, u_min/(1+delta)]``, ``u_n`` on
     ``(u_n/(1+delta), u_n]``, ``u_n (1+delta)`` on ``(u_n, u_n/(1-delta)]``."""
@@ -138,14 +138,33 @@ def _falling(a: float, s: float, rho: float, u_min: float, delta: float, qs: np.
     return _set(qs, 2 * n, s * un * (1.0 + delta))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def quantizer_init() -> np.ndarray:
     """Fresh state of one channel of the hysteretic quantizer (eq. 4): dead zone, last output 0."""
     return np.zeros(QS_SIZE)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def quantizer_step(u: float, rho: float, u_min: float, qs: np.ndarray) -> float:
+    """One sample of the hysteretic quantizer, eq. 4; returns ``Q(u)`` and updates ``qs`` in place.
+
+    The common case, ``|u|`` comfortably inside the band where the current nonzero output is held (both kinds
+    of output are held on ``(|q|/(1+delta), |q|/(1-delta)]``, since the bands tile), returns at once, inlined
+    into the caller; samples within a relative 1e-12 of a band edge and every change of output go through the
+    exact :func:`quantizer_update`.
+    """
+    q = qs[QS_OUT]
+    if qs[QS_CODE] > 0.0 and (u > 0.0) == (q > 0.0) and 0.0 < rho < 1.0:
+        a = abs(u)
+        aq = abs(q)
+        delta = (1.0 - rho) / (1.0 + rho)
+        if aq / (1.0 + delta) * (1.0 + 1e-12) < a < aq / (1.0 - delta) * (1.0 - 1e-12):
+            return q
+    return quantizer_update(u, rho, u_min, qs)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def quantizer_update(u: float, rho: float, u_min: float, qs: np.ndarray) -> float:
     """One sample of the hysteretic quantizer, eq. 4; returns ``Q(u)`` and updates ``qs`` in place.
 
     ``rho`` in (0, 1) is the level ratio (the paper's ``lambda``), ``u_min > 0`` the dead-zone size. The

@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rbf_basis(x: np.ndarray, centres: np.ndarray, width: float, out: np.ndarray) -> None:
     """Eq. 15 for every node: out[j] = exp(-sum_k (x_k - A_j)^2 / (2 B^2))."""
     inv = 1.0 / (2.0 * width * width)
@@ -30,7 +30,7 @@ def rbf_basis(x: np.ndarray, centres: np.ndarray, width: float, out: np.ndarray)
         out[j] = np.exp(-acc * inv)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rbf_output(w: np.ndarray, phi: np.ndarray) -> float:
     """W^T phi(X), the network's estimate of f_i + d_i (eq. 28)."""
     acc = 0.0
@@ -39,10 +39,18 @@ def rbf_output(w: np.ndarray, phi: np.ndarray) -> float:
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rbf_adapt(w: np.ndarray, phi: np.ndarray, eta: float, chi: float, gamma: float, h: float) -> None:
     """Exact discrete update of eq. 32 over a step h with eta and phi held, in place on w."""
     decay = np.exp(-chi * gamma * h)
+    gain = (1.0 - decay) * eta / gamma
+    for j in range(w.shape[0]):
+        w[j] = decay * w[j] + gain * phi[j]
+
+
+@njit(cache=True, error_model="numpy")
+def rbf_adapt_decay(w: np.ndarray, phi: np.ndarray, eta: float, decay: float, gamma: float) -> None:
+    """:func:`rbf_adapt` with ``decay = exp(-chi gamma h)`` precomputed (the hot loop's form)."""
     gain = (1.0 - decay) * eta / gamma
     for j in range(w.shape[0]):
         w[j] = decay * w[j] + gain * phi[j]

@@ -18,12 +18,30 @@ from blfquad.scenarios.disturbance import disturbance
 N_STATE = 12
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def derivative(
     t: float, s: np.ndarray, u: np.ndarray, omega: float, p: np.ndarray, dp: np.ndarray, out: np.ndarray
 ) -> None:
     """Right-hand side of eq. 1 with disturbances d(t) (kind and scale in ``dp``)."""
     d0, d1, d2, d3, d4, d5 = disturbance(t, dp)
+    derivative_d(s, u, omega, p, d0, d1, d2, d3, d4, d5, out)
+
+
+@njit(cache=True, error_model="numpy")
+def derivative_d(
+    s: np.ndarray,
+    u: np.ndarray,
+    omega: float,
+    p: np.ndarray,
+    d0: float,
+    d1: float,
+    d2: float,
+    d3: float,
+    d4: float,
+    d5: float,
+    out: np.ndarray,
+) -> None:
+    """Right-hand side of eq. 1 for given disturbance values d_1..d_6."""
     phi, theta, psi = s[3], s[4], s[5]
     vx, vy, vz = s[6], s[7], s[8]
     dphi, dtheta, dpsi = s[9], s[10], s[11]
@@ -46,7 +64,7 @@ def derivative(
     out[11] = a[9] * dphi * dtheta - a[10] * dpsi + d5 + u[3]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rk4_step(
     t: float,
     s: np.ndarray,
@@ -59,22 +77,26 @@ def rk4_step(
 ) -> None:
     """One classical RK4 step of eq. 1 of length ``dt``, in place on ``s``.
 
-    ``work`` is a (5, 12) scratch array, so the hot loop allocates nothing.
+    ``work`` is a (5, 12) scratch array, so the hot loop allocates nothing. The disturbance is evaluated at the
+    three distinct stage times (t, t + dt/2, t + dt), once each.
     """
     k1 = work[0]
     k2 = work[1]
     k3 = work[2]
     k4 = work[3]
     tmp = work[4]
-    derivative(t, s, u, omega, p, dp, k1)
+    a0, a1, a2, a3, a4, a5 = disturbance(t, dp)
+    b0, b1, b2, b3, b4, b5 = disturbance(t + 0.5 * dt, dp)
+    derivative_d(s, u, omega, p, a0, a1, a2, a3, a4, a5, k1)
     for j in range(N_STATE):
         tmp[j] = s[j] + 0.5 * dt * k1[j]
-    derivative(t + 0.5 * dt, tmp, u, omega, p, dp, k2)
+    derivative_d(tmp, u, omega, p, b0, b1, b2, b3, b4, b5, k2)
     for j in range(N_STATE):
         tmp[j] = s[j] + 0.5 * dt * k2[j]
-    derivative(t + 0.5 * dt, tmp, u, omega, p, dp, k3)
+    derivative_d(tmp, u, omega, p, b0, b1, b2, b3, b4, b5, k3)
     for j in range(N_STATE):
         tmp[j] = s[j] + dt * k3[j]
-    derivative(t + dt, tmp, u, omega, p, dp, k4)
+    a0, a1, a2, a3, a4, a5 = disturbance(t + dt, dp)
+    derivative_d(tmp, u, omega, p, a0, a1, a2, a3, a4, a5, k4)
     for j in range(N_STATE):
         s[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])

@@ -67,12 +67,19 @@ class PlantConfig(VehicleConfig):
 
 
 class WindConfig(Strict):
-    """Wind for the RotorPy backend (RotorPy's wind models)."""
+    """Wind for the RotorPy backend (RotorPy's wind models, world frame; docs/rotorpy.md). It acts through
+    RotorPy's aerodynamic model (drag on the airspeed), so not on the native plant nor with aerodynamics off.
+
+    ``constant``: ``velocity_m_s``. ``sinusoid``: ``velocity_m_s`` + A sin(2 pi f (t + phase)) per axis.
+    ``dryden``: Dryden turbulence with mean ``velocity_m_s`` and intensity ``amplitude_m_s`` (RotorPy's model
+    needs torch installed)."""
 
     kind: Literal["none", "constant", "sinusoid", "dryden"] = "none"
-    velocity_m_s: Vec3 = Field([0.0, 0.0, 0.0], description="m/s, constant wind or sinusoid offset")
+    velocity_m_s: Vec3 = Field([0.0, 0.0, 0.0], description="m/s, constant wind, sinusoid offset or Dryden mean")
     amplitude_m_s: Vec3 = Field([0.0, 0.0, 0.0], description="m/s, sinusoid amplitude or Dryden sigma")
     frequency_hz: Vec3 = Field([0.0, 0.0, 0.0], description="Hz, sinusoid frequency")
+    phase_s: Vec3 = Field([0.0, 0.0, 0.0], description="s, sinusoid phase offset")
+    altitude_m: PosFloat = Field(2.0, description="m, Dryden model's operating altitude (length scales)")
 
 
 class ReferenceConfig(Strict):
@@ -276,3 +283,23 @@ class FlsPidGains(Strict):
 
 
 GAINS = {"pid": PidGains, "ftaqc": FtaqcGains, "fls-pid": FlsPidGains}
+
+
+# ---- appended: the SE(3) geometric baseline ----------------------------------------------------------------
+PosVec3 = Annotated[list[PosFloat], Field(min_length=3, max_length=3)]
+
+
+class Se3Gains(Strict):
+    """SE(3) geometric controller (control/se3.py; Lee, Leok and McClamroch 2010, in RotorPy's SE3Control form).
+    Defaults: RotorPy SE3Control's own gains. Position gains per world axis (x, y, z), attitude gains per body
+    axis; all are mass- and inertia-normalized."""
+
+    kp_pos: PosVec3 = Field([6.5, 6.5, 15.0], description="1/s^2, k_x on the position error")
+    kd_pos: PosVec3 = Field([4.0, 4.0, 9.0], description="1/s, k_v on the velocity error")
+    kp_att: PosVec3 = Field([310.0, 310.0, 310.0], description="1/s^2, k_R on the attitude error e_R")
+    kd_att: PosVec3 = Field([57.0, 57.0, 57.0], description="1/s, k_W on the body-rate error")
+    att_ref_wn: PosFloat = Field(40.0, description="rad/s, common header only (se3 filters no reference)")
+    att_ref_damping: PosFloat = Field(0.8, description="common header only")
+
+
+GAINS["se3"] = Se3Gains

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from blfquad.control import ftaqc, pid
+from blfquad.control import ftaqc, pid, se3
 
 
 @dataclass(frozen=True)
@@ -39,4 +39,11 @@ REGISTRY: dict[str, ControllerSpec] = {
         "fuzzy self-tuning PID, the paper's FLS-PID baseline (ref. [30], documented stand-in)",
     ),
     "pid": ControllerSpec("pid", 0, _pack_pid, pid.init_pid, "cascaded PID baseline (position -> attitude)"),
+    "se3": ControllerSpec(
+        "se3",
+        3,
+        se3.pack_se3,
+        se3.init_se3,
+        "SE(3) geometric tracking controller baseline (Lee, Leok, McClamroch 2010; RotorPy's SE3Control form)",
+    ),
 }

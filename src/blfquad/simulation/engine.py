@@ -18,12 +18,13 @@ from numba import njit
 from blfquad.control.common import OUT_ATT, OUT_F, OUT_PHI1, OUT_PHI2, OUT_SIZE, OUT_Z1, OUT_Z2
 from blfquad.control.ftaqc import ftaqc_step
 from blfquad.control.pid import fls_pid_step, pid_step
+from blfquad.control.se3 import se3_step
 from blfquad.plant.dynamics import N_STATE, rk4_step
 from blfquad.plant.mixing import forces_to_inputs, relative_rotor_speed
 from blfquad.plant.params import P_FMAX, P_FMIN, P_MOTOR_TAU
 from blfquad.scenarios.reference import REF_SIZE, reference
 
-CONTROLLER_IDS = {"pid": 0, "ftaqc": 1, "fls-pid": 2}
+CONTROLLER_IDS = {"pid": 0, "ftaqc": 1, "fls-pid": 2, "se3": 3}
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
@@ -58,7 +59,7 @@ R_SSE = 15  # 6 sums of e^2
 R_SIZE = 21
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def controller_step(
     cid: int, t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray
 ) -> None:
@@ -69,9 +70,11 @@ def controller_step(
         ftaqc_step(t, meas, ref, cp, cs, out)
     elif cid == 2:
         fls_pid_step(t, meas, ref, cp, cs, out)
+    elif cid == 3:
+        se3_step(t, meas, ref, cp, cs, out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tracking_errors(x: np.ndarray, ref: np.ndarray, out: np.ndarray, e: np.ndarray) -> None:
     """e_{i,1} for the six channels: position and yaw against the reference, roll and pitch against the
     attitude references the controller extracted (eqs. 49-50), as in Figures 8-9."""
@@ -83,7 +86,7 @@ def tracking_errors(x: np.ndarray, ref: np.ndarray, out: np.ndarray, e: np.ndarr
     e[5] = x[5] - ref[9]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance_plant(
     t: float,
     x: np.ndarray,
@@ -107,30 +110,23 @@ def advance_plant(
         rk4_step(t + s * dt, x, u, omega, dt, pp, dp, work)
 
 
-@njit(cache=True)
-def finish_sample(
+@njit(cache=True, error_model="numpy")
+def record_sample(
     k: int,
+    t: float,
     x: np.ndarray,
-    f: np.ndarray,
     ref: np.ndarray,
     out: np.ndarray,
-    n_sub: int,
-    plant_dt: float,
     pp: np.ndarray,
-    dp: np.ndarray,
-    box: float,
-    work: np.ndarray,
-    u: np.ndarray,
     f_cmd: np.ndarray,
     e: np.ndarray,
     res: np.ndarray,
     row: np.ndarray,
     do_log: bool,
 ) -> bool:
-    """Everything after the controller at sample k: clip the rotor commands, update metrics and constraint
-    counts, log, advance the plant over one control interval and check divergence. True means stop."""
-    h = plant_dt * n_sub
-    t = k * h
+    """The bookkeeping of sample k at time t, for any plant: clip the rotor commands out[OUT_F:] to the limits
+    of ``pp`` into ``f_cmd``, update metrics and constraint counts, log. True means stop (a non-finite command;
+    the status is set)."""
     fmin, fmax = pp[P_FMIN], pp[P_FMAX]
     clipped = False
     finite = True
@@ -182,7 +178,13 @@ def finish_sample(
         res[R_STATUS_K] = k
         res[R_WHY] = WHY_NONFINITE
         return True
-    advance_plant(t, x, f, f_cmd, n_sub, plant_dt, pp, dp, work, u)
+    return False
+
+
+@njit(cache=True, error_model="numpy")
+def check_divergence(k: int, x: np.ndarray, box: float, res: np.ndarray) -> bool:
+    """After the plant has advanced from sample k: a non-finite state, a tilt |phi| or |theta| >= 90 degrees
+    or the position outside the box sets the status (at sample k + 1). True means stop."""
     why = WHY_NONE
     for j in range(N_STATE):
         if not np.isfinite(x[j]):
@@ -200,6 +202,36 @@ def finish_sample(
     return False
 
 
+@njit(cache=True, error_model="numpy")
+def finish_sample(
+    k: int,
+    x: np.ndarray,
+    f: np.ndarray,
+    ref: np.ndarray,
+    out: np.ndarray,
+    n_sub: int,
+    plant_dt: float,
+    pp: np.ndarray,
+    dp: np.ndarray,
+    box: float,
+    work: np.ndarray,
+    u: np.ndarray,
+    f_cmd: np.ndarray,
+    e: np.ndarray,
+    res: np.ndarray,
+    row: np.ndarray,
+    do_log: bool,
+) -> bool:
+    """Everything after the controller at sample k: the bookkeeping (:func:`record_sample`), then advance the
+    plant over one control interval and check divergence (:func:`check_divergence`). True means stop."""
+    h = plant_dt * n_sub
+    t = k * h
+    if record_sample(k, t, x, ref, out, pp, f_cmd, e, res, row, do_log):
+        return True
+    advance_plant(t, x, f, f_cmd, n_sub, plant_dt, pp, dp, work, u)
+    return check_divergence(k, x, box, res)
+
+
 def new_summary() -> np.ndarray:
     """A fresh summary vector (``R_*``)."""
     res = np.zeros(R_SIZE)
@@ -210,7 +242,7 @@ def new_summary() -> np.ndarray:
     return res
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def run_closed_loop(
     cid: int,
     cp: np.ndarray,
@@ -253,7 +285,7 @@ def run_closed_loop(
         res[R_STATUS] = STATUS_VIOLATED
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plant_loop(
     x: np.ndarray, f: np.ndarray, n_ctrl: int, n_sub: int, plant_dt: float, pp: np.ndarray, dp: np.ndarray
 ) -> None:

@@ -80,6 +80,14 @@ def simulate(
     if not isinstance(controller, str):
         return _simulate_python(scenario, controller, sets, seed, log)
     cfg, gains = resolve(scenario, controller, sets, seed)
+    if cfg.plant.backend == "rotorpy":
+        try:
+            from blfquad.plant.rotorpy_backend import simulate_rotorpy
+        except ImportError as exc:
+            raise ConfigError(
+                f"plant.backend: 'rotorpy' needs the optional extra: pip install 'blfquad[rotorpy]' ({exc})"
+            ) from None
+        return simulate_rotorpy(cfg, controller, gains, log)
     p = pack(cfg, controller, gains)
     logarr = np.zeros((p.n_ctrl if log else 0, en.L_SIZE))
     x, f = p.x0.copy(), p.f0.copy()
