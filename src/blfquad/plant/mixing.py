@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from blfquad.plant.params import P_B, P_JXX, P_JYY, P_JZZ, P_K, P_L, P_M
+from blfquad.plant.params import P_B, P_FAULT_EFF, P_FAULT_ROTOR, P_FAULT_T, P_JXX, P_JYY, P_JZZ, P_K, P_L, P_M
 
 
 @njit(cache=True, error_model="numpy")
@@ -58,3 +58,20 @@ def relative_rotor_speed(f: np.ndarray, p: np.ndarray) -> float:
     w3 = np.sqrt(max(f[2], 0.0) / k)
     w4 = np.sqrt(max(f[3], 0.0) / k)
     return w1 - w2 + w3 - w4
+
+
+@njit(cache=True, error_model="numpy")
+def apply_rotor_fault(t: float, f: np.ndarray, p: np.ndarray, u: np.ndarray) -> None:
+    """A rotor that lost effectiveness (``plant.rotor_fault_*``): from the fault time, rotor j produces only
+    ``eff * f_j``. Eq. 2 is linear in f, so u (from :func:`forces_to_inputs`) is corrected by the lost part."""
+    j = int(p[P_FAULT_ROTOR]) - 1
+    if j < 0 or t < p[P_FAULT_T]:
+        return
+    lost = (1.0 - p[P_FAULT_EFF]) * f[j]
+    s2 = 1.0 if j < 2 else -1.0  # signs of eq. 2's columns
+    s3 = 1.0 if (j == 0 or j == 3) else -1.0
+    s4 = 1.0 if (j == 0 or j == 2) else -1.0
+    u[0] -= lost / p[P_M]
+    u[1] -= s2 * p[P_L] * lost / p[P_JXX]
+    u[2] -= s3 * p[P_L] * lost / p[P_JYY]
+    u[3] -= s4 * (p[P_B] / p[P_K]) * lost / p[P_JZZ]

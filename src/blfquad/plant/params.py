@@ -34,7 +34,11 @@ P_A1 = 9  # a_1 .. a_11 occupy P_A1 .. P_A1 + 10
 P_FMIN = 20  # per-rotor thrust limits [N]
 P_FMAX = 21
 P_MOTOR_TAU = 22  # first-order motor (thrust) lag time constant [s]; 0 = ideal
-P_SIZE = 23
+P_FAULT_ROTOR = 23  # rotor (1..4) that loses effectiveness; 0 = none
+P_FAULT_T = 24  # when [s]
+P_FAULT_EFF = 25  # fraction of its thrust it still produces
+P_SENS = 26  # sensor parameters (plant/sensing.py SP_*)
+P_SIZE = P_SENS + 8
 
 
 @dataclass(frozen=True)

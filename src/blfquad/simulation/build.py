@@ -9,7 +9,8 @@ import numpy as np
 from blfquad.control import common as cm
 from blfquad.control.boundary import BP_SIZE, boundary_params
 from blfquad.control.command_filter import filter_params
-from blfquad.plant.params import P_SIZE, Vehicle
+from blfquad.plant import sensing as sn
+from blfquad.plant.params import P_FAULT_EFF, P_FAULT_ROTOR, P_FAULT_T, P_SENS, P_SIZE, Vehicle
 from blfquad.scenarios.disturbance import pack_disturbance
 from blfquad.scenarios.reference import pack_reference
 from blfquad.scenarios.schema import Config, VehicleConfig
@@ -26,7 +27,7 @@ class Packed:
     dp: np.ndarray
     rp: np.ndarray
     x0: np.ndarray
-    f0: np.ndarray
+    f0: np.ndarray  # the plant's auxiliary state: 4 rotor forces, then the sensor state (plant/sensing.py)
     n_ctrl: int
     n_sub: int
     plant_dt: float
@@ -91,6 +92,40 @@ def pack_header(cfg: Config, att_ref_wn: float, att_ref_damping: float) -> np.nd
     return h
 
 
+def plant_vector(cfg: Config) -> np.ndarray:
+    """The true vehicle's packed parameters, with its fault and its sensor (plant/params.py, plant/sensing.py)."""
+    pp = vehicle(cfg.plant).pack()
+    pl = cfg.plant
+    pp[P_FAULT_ROTOR] = pl.rotor_fault_index
+    pp[P_FAULT_T] = pl.rotor_fault_time_s
+    pp[P_FAULT_EFF] = pl.rotor_fault_effectiveness
+    se = cfg.sensor
+    sp = pp[P_SENS : P_SENS + sn.SP_SIZE]
+    sp[sn.SP_KIND] = sn.KIND_MOCAP if se.kind == "mocap" else sn.KIND_IDEAL
+    sp[sn.SP_PERIOD] = 1.0 / se.position_rate_hz
+    sp[sn.SP_POS_NOISE] = se.position_noise_m
+    sp[sn.SP_LATENCY] = latency_steps(cfg)
+    sp[sn.SP_VEL_CUTOFF] = se.velocity_cutoff_hz
+    sp[sn.SP_ATT_NOISE] = se.attitude_noise_rad
+    sp[sn.SP_RATE_NOISE] = se.rate_noise_rad_s
+    sp[sn.SP_SEED] = cfg.seed
+    return pp
+
+
+def latency_steps(cfg: Config) -> int:
+    """The sensor latency in whole control steps (0 for the ideal sensor)."""
+    if cfg.sensor.kind != "mocap":
+        return 0
+    return int(round(cfg.sensor.position_latency_s / cfg.control_dt_s))
+
+
+def initial_aux(cfg: Config) -> np.ndarray:
+    """The plant's auxiliary state: rotor forces at hover, then the sensor state."""
+    aux = np.zeros(sn.aux_size(latency_steps(cfg)))
+    aux[sn.AUX_F : sn.AUX_F + 4] = vehicle(cfg.plant).hover_thrust_per_rotor
+    return aux
+
+
 def initial_state(cfg: Config) -> np.ndarray:
     """The 12-state initial condition of the [initial] table."""
     i = cfg.initial
@@ -105,7 +140,6 @@ def pack(cfg: Config, controller: str, gains) -> Packed:
     header = pack_header(cfg, gains.att_ref_wn, gains.att_ref_damping)
     cp = spec.pack(header, gains, cfg)
     cs = spec.init(cp)
-    plant = vehicle(cfg.plant)
     d = cfg.disturbance
     r = cfg.reference
     n_sub = int(round(cfg.control_dt_s / cfg.plant_dt_s))
@@ -113,7 +147,7 @@ def pack(cfg: Config, controller: str, gains) -> Packed:
         cid=spec.cid,
         cp=cp,
         cs=cs,
-        pp=plant.pack(),
+        pp=plant_vector(cfg),
         dp=pack_disturbance(
             d.kind, d.scale, tuple(d.step), d.step_time_s, tuple(d.gust), d.gust_time_s, d.gust_duration_s
         ),
@@ -121,7 +155,7 @@ def pack(cfg: Config, controller: str, gains) -> Packed:
             r.kind, r.period_s, r.radius_m, r.height_amp_m, r.altitude_m, r.yaw_amp_rad, tuple(r.center_m)
         ),
         x0=initial_state(cfg),
-        f0=np.full(4, plant.hover_thrust_per_rotor),
+        f0=initial_aux(cfg),
         n_ctrl=int(round(cfg.duration_s / cfg.control_dt_s)),
         n_sub=n_sub,
         plant_dt=cfg.control_dt_s / n_sub,

@@ -20,8 +20,9 @@ from blfquad.control.ftaqc import ftaqc_step
 from blfquad.control.pid import fls_pid_step, pid_step
 from blfquad.control.se3 import se3_step
 from blfquad.plant.dynamics import N_STATE, rk4_step
-from blfquad.plant.mixing import forces_to_inputs, relative_rotor_speed
-from blfquad.plant.params import P_FMAX, P_FMIN, P_MOTOR_TAU
+from blfquad.plant.mixing import apply_rotor_fault, forces_to_inputs, relative_rotor_speed
+from blfquad.plant.params import P_FMAX, P_FMIN, P_MOTOR_TAU, P_SENS
+from blfquad.plant.sensing import SP_SIZE, measure, seed_sensor
 from blfquad.scenarios.reference import REF_SIZE, reference
 
 CONTROLLER_IDS = {"pid": 0, "ftaqc": 1, "fls-pid": 2, "se3": 3}
@@ -56,7 +57,9 @@ R_SAMPLES = 7  # samples flown
 R_SAT = 8  # samples with a rotor command clipped by the rotor limits
 R_MAXE = 9  # 6 max |e|
 R_SSE = 15  # 6 sums of e^2
-R_SIZE = 21
+R_SAT_K = 21  # first sample with a rotor command clipped (or -1)
+R_SAT_ROTOR = 22  # which rotor (0..3) was clipped first (or -1)
+R_SIZE = 23
 
 
 @njit(cache=True, error_model="numpy")
@@ -106,6 +109,7 @@ def advance_plant(
         for j in range(4):
             f[j] = f_cmd[j] + (f[j] - f_cmd[j]) * decay
         forces_to_inputs(f, pp, u)
+        apply_rotor_fault(t + s * dt, f, pp, u)
         omega = relative_rotor_speed(f, pp)
         rk4_step(t + s * dt, x, u, omega, dt, pp, dp, work)
 
@@ -143,6 +147,11 @@ def record_sample(
         f_cmd[j] = c
     if clipped:
         res[R_SAT] += 1.0
+        if res[R_SAT_K] < 0.0:
+            res[R_SAT_K] = k
+            for j in range(4):
+                if f_cmd[j] != out[OUT_F + j] and res[R_SAT_ROTOR] < 0.0:
+                    res[R_SAT_ROTOR] = j
     tracking_errors(x, ref, out, e)
     viol = False
     for i in range(6):
@@ -239,6 +248,8 @@ def new_summary() -> np.ndarray:
     res[R_FIRST_VIOL_K] = -1.0
     res[R_VIOL_CH] = -1.0
     res[R_MIN_MARGIN] = np.inf
+    res[R_SAT_K] = -1.0
+    res[R_SAT_ROTOR] = -1.0
     return res
 
 
@@ -272,11 +283,12 @@ def run_closed_loop(
     dummy = np.empty(L_SIZE)
     h = plant_dt * n_sub
     do_log = log.shape[0] > 0
+    sp = pp[P_SENS : P_SENS + SP_SIZE]
+    seed_sensor(sp)
     for k in range(n_ctrl):
         t = k * h
         reference(t, rp, ref)
-        for j in range(N_STATE):
-            meas[j] = x[j]
+        measure(k, t, h, x, meas, sp, f)
         controller_step(cid, t, meas, ref, cp, cs, out)
         row = log[k] if do_log else dummy
         if finish_sample(k, x, f, ref, out, n_sub, plant_dt, pp, dp, box, work, u, f_cmd, e, res, row, do_log):

@@ -144,6 +144,26 @@ class Result:
             "first_violation_channel": None if first < 0 else AXES[int(self.summary[en.R_VIOL_CH])],
         }
 
+    @property
+    def events(self) -> dict[str, Any]:
+        """Limits hit and faults injected during the flight (beyond ``status``)."""
+        ev: dict[str, Any] = {}
+        sat_k = self.summary[en.R_SAT_K]
+        if sat_k >= 0:
+            ev["rotor_limit"] = {
+                "samples": int(self.summary[en.R_SAT]),
+                "first_time_s": round(float(sat_k) * self.control_dt_s, 9),
+                "first_rotor": int(self.summary[en.R_SAT_ROTOR]) + 1,
+            }
+        plant = self.config.get("plant", {})
+        if plant.get("rotor_fault_index", 0):
+            ev["rotor_fault"] = {
+                "rotor": plant["rotor_fault_index"],
+                "time_s": plant["rotor_fault_time_s"],
+                "effectiveness": plant["rotor_fault_effectiveness"],
+            }
+        return ev
+
     def column(self, name: str) -> np.ndarray:
         """One log column by name (see :func:`log_columns`)."""
         names = [c[0] for c in log_columns()]
@@ -170,6 +190,7 @@ class Result:
             "constraints": self.constraints,
             "quantizer": {"transmissions": int(self.transmissions)},
             "rotor_saturated_samples": int(self.summary[en.R_SAT]),
+            "events": self.events,
             "samples": self.samples,
             "wall_time_s": self.wall_time_s,
             **self.extra,

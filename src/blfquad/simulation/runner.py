@@ -10,6 +10,8 @@ import numpy as np
 from blfquad.control import common as cm
 from blfquad.plant.dynamics import N_STATE
 from blfquad.plant.mixing import inputs_to_forces
+from blfquad.plant.params import P_SENS
+from blfquad.plant.sensing import SP_SIZE, measure, seed_sensor
 from blfquad.scenarios.loader import ConfigError, build_config, controller_gains
 from blfquad.scenarios.reference import REF_SIZE, reference
 from blfquad.scenarios.schema import Config, VehicleConfig
@@ -127,18 +129,22 @@ def _simulate_python(scenario, ctrl: PythonController, sets, seed, log: bool) ->
     dummy = np.empty(en.L_SIZE)
     nominal = vehicle(cfg.nominal or cfg.plant).pack()
     h = cfg.control_dt_s
+    meas = np.empty(N_STATE)
+    sp = p.pp[P_SENS : P_SENS + SP_SIZE]
+    seed_sensor(sp)
     t0 = time.perf_counter()
     for k in range(p.n_ctrl):
         t = k * h
         reference(t, p.rp, ref)
-        cmd = np.asarray(update(t, x.copy(), ref.copy()), dtype=np.float64).reshape(-1)
+        measure(k, t, h, x, meas, sp, f)
+        cmd = np.asarray(update(t, meas.copy(), ref.copy()), dtype=np.float64).reshape(-1)
         if cmd.shape != (4,):
             raise ConfigError(f"controller.update: must return 4 values (U_1..U_4), got shape {cmd.shape}")
         out[:] = 0.0
         out[cm.OUT_U : cm.OUT_U + 4] = cmd
         out[cm.OUT_ATT : cm.OUT_ATT + 2] = 0.0
         inputs_to_forces(cmd, nominal, out[cm.OUT_F : cm.OUT_F + 4])
-        e1 = np.array([x[0] - ref[0], x[1] - ref[1], x[2] - ref[2], x[3], x[4], x[5] - ref[9]])
+        e1 = np.array([meas[0] - ref[0], meas[1] - ref[1], meas[2] - ref[2], meas[3], meas[4], meas[5] - ref[9]])
         cm.monitor_constraints(t, e1, p.cp, p.cs, out)
         row = logarr[k] if log else dummy
         if en.finish_sample(

@@ -1,0 +1,34 @@
+"""The fault and imperfection presets flown by every built-in controller: status and tracking, as a Markdown
+table (README, issue notes). Usage: python scripts/fault_table.py [controller ...]."""
+
+from __future__ import annotations
+
+import sys
+
+import blfquad
+from blfquad.simulation.controllers import REGISTRY
+
+PRESETS = [
+    "paper", "mismatch", "strong-disturbance", "step-disturbance", "gust", "mocap", "motor-lag",
+    "rotor-saturation", "rotor-loss", "hardware-like",
+]
+
+
+def main() -> None:
+    controllers = sys.argv[1:] or [c for c in ("ftaqc", "fls-pid", "pid", "se3") if c in REGISTRY]
+    print("| preset | controller | status | at [s] | violations | RMSVTE x / y / z [m] | RMSVTE psi [rad] | events |")
+    print("|---|---|---|---|---|---|---|---|")
+    for preset in PRESETS:
+        for c in controllers:
+            r = blfquad.simulate(preset, c, log=False)
+            m = r.metrics
+            at = "" if r.status_time_s is None else f"{r.status_time_s:.3f}"
+            ev = ", ".join(f"{k}: first {v['first_time_s']} s, {v['samples']} samples" if k == "rotor_limit"
+                           else k for k, v in r.events.items())
+            print(f"| {preset} | {c} | {r.status} | {at} | {r.constraints['violations']} | "
+                  f"{m['x']['rmsvte']:.4f} / {m['y']['rmsvte']:.4f} / {m['z']['rmsvte']:.4f} | "
+                  f"{m['psi']['rmsvte']:.4f} | {ev} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,99 @@
+"""What the controller sees: the true state (``ideal``) or motion-capture-like sensing (``mocap``).
+
+``mocap`` (the paper's setup: OptiTrack position, an IMU on the QDrone):
+
+* position: sampled at ``position_rate_hz`` (whenever t reaches the next sample time, so the average rate is
+  exact and each sample is aligned to a control step), delayed by ``position_latency_s`` (rounded to whole
+  control steps, a ring buffer of true positions), plus white Gaussian noise of std ``position_noise_m``; held
+  between samples;
+* velocity: the difference of consecutive position samples over their time interval, through a first-order
+  low-pass of cutoff ``velocity_cutoff_hz``;
+* attitude and Euler-angle rates: the true values plus white Gaussian noise (``attitude_noise_rad``,
+  ``rate_noise_rad_s``) at every control step.
+
+The noise comes from numba's generator seeded with the run's seed at the start of the flight, so a run is
+bit-reproducible (and independent of other runs flown in parallel threads).
+
+Parameters live in the plant parameter vector (``P_SENS`` block); the sensor state follows the four rotor
+forces in the plant's auxiliary state vector ``aux`` (``AUX_*``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+KIND_IDEAL = 0.0
+KIND_MOCAP = 1.0
+
+# parameter block (offsets from P_SENS in the plant parameter vector)
+SP_KIND = 0
+SP_PERIOD = 1  # position sample period [s]
+SP_POS_NOISE = 2
+SP_LATENCY = 3  # latency in control steps (whole number)
+SP_VEL_CUTOFF = 4  # Hz
+SP_ATT_NOISE = 5
+SP_RATE_NOISE = 6
+SP_SEED = 7
+SP_SIZE = 8
+
+# auxiliary state: rotor forces, then the sensor state
+AUX_F = 0  # 4 rotor forces [N]
+AUX_NEXT_T = 4  # time of the next position sample
+AUX_PREV_T = 5  # time of the previous position sample (-1: none yet)
+AUX_POS = 6  # 3 held position measurement
+AUX_VEL = 9  # 3 filtered velocity estimate
+AUX_RING = 12  # 3 * (latency + 1) true positions, by control step
+AUX_BASE = AUX_RING
+
+
+def aux_size(latency_steps: int) -> int:
+    """Length of the auxiliary state for a given latency."""
+    return AUX_RING + 3 * (latency_steps + 1)
+
+
+@njit(cache=True, error_model="numpy")
+def seed_sensor(sp: np.ndarray) -> None:
+    """Seed numba's generator for this flight (only when the sensor draws noise)."""
+    if sp[SP_KIND] == KIND_MOCAP:
+        np.random.seed(int(sp[SP_SEED]))
+
+
+@njit(cache=True, error_model="numpy")
+def measure(k: int, t: float, h: float, x: np.ndarray, meas: np.ndarray, sp: np.ndarray, aux: np.ndarray) -> None:
+    """The measurement at control sample k (time t, control step h) of the true state x into meas[12]."""
+    if sp[SP_KIND] != KIND_MOCAP:
+        for j in range(12):
+            meas[j] = x[j]
+        return
+    lat = int(sp[SP_LATENCY])
+    n_ring = lat + 1
+    slot = k % n_ring
+    for j in range(3):
+        aux[AUX_RING + 3 * slot + j] = x[j]
+    if k == 0:
+        for j in range(3):
+            aux[AUX_POS + j] = x[j]
+            aux[AUX_VEL + j] = x[6 + j]
+        aux[AUX_NEXT_T] = 0.0
+        aux[AUX_PREV_T] = -1.0
+    if t >= aux[AUX_NEXT_T] - 1e-12:
+        old = (k - lat) % n_ring if k >= lat else 0  # before the buffer fills: the initial position
+        src = AUX_RING + 3 * old
+        sigma = sp[SP_POS_NOISE]
+        prev_t = aux[AUX_PREV_T]
+        for j in range(3):
+            p_new = aux[src + j] + sigma * np.random.standard_normal()
+            if prev_t >= 0.0:
+                dt = t - prev_t
+                v_raw = (p_new - aux[AUX_POS + j]) / dt
+                a = 1.0 - np.exp(-2.0 * np.pi * sp[SP_VEL_CUTOFF] * dt)
+                aux[AUX_VEL + j] += a * (v_raw - aux[AUX_VEL + j])
+            aux[AUX_POS + j] = p_new
+        aux[AUX_PREV_T] = t
+        aux[AUX_NEXT_T] += sp[SP_PERIOD]
+    for j in range(3):
+        meas[j] = aux[AUX_POS + j]
+        meas[6 + j] = aux[AUX_VEL + j]
+        meas[3 + j] = x[3 + j] + sp[SP_ATT_NOISE] * np.random.standard_normal()
+        meas[9 + j] = x[9 + j] + sp[SP_RATE_NOISE] * np.random.standard_normal()
