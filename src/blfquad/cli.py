@@ -175,3 +175,79 @@ def main() -> None:
     except KeyboardInterrupt:
         err_console.print("blfquad: interrupted")
         sys.exit(130)
+
+
+@app.command()
+def batch(
+    scenario: Annotated[str, typer.Argument(help="preset name (blfquad list) or a TOML file")],
+    controller: Annotated[str, typer.Option("--controller", "-c", help="built-in controller name")] = "ftaqc",
+    runs: Annotated[int, typer.Option("--runs", "-n", help="runs (with grid keys: repetitions of the grid)")] = 100,
+    vary: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--vary", help="KEY=SPEC: uniform:LOW:HIGH, normal:MEAN:STD, choice:A,B,C or a grid [A,B,C] (TOML values)"
+        ),
+    ] = None,
+    seed: Annotated[int, typer.Option(help="batch seed: run i's seed and draws derive from (seed, i)")] = 0,
+    out: Annotated[Path, typer.Option(help="output folder")] = Path("blfquad-out") / "batch",
+    workers: Annotated[int | None, typer.Option(help="compiled threads (default: all cores)")] = None,
+    scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address (tcp://host:8786)")] = None,
+    resume: Annotated[bool, typer.Option("--resume", help="complete an interrupted batch in --out")] = False,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="KEY=VALUE override of the scenario")] = None,
+    keep_trajectories: Annotated[
+        bool, typer.Option("--keep-trajectories", help="also write DIR/runs/<run>/ result.json + trajectory.csv")
+    ] = False,
+    chunk_size: Annotated[int, typer.Option(help="runs per compiled call / Dask task")] = 256,
+) -> None:
+    """Monte Carlo / grid study: many flights with drawn keys; DIR/runs.csv, summary.json, distributions.png."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from blfquad.simulation.batch import BatchInterrupted, make_spec, run_batch
+
+    try:
+        spec = make_spec(scenario, controller, runs, vary or [], set_ or [], seed)
+    except ConfigError as exc:
+        fail(str(exc))
+    out_dir = check_out_dir(out)
+    columns = (TextColumn("flying"), BarColumn(), MofNCompleteColumn(), TextColumn("runs"), TimeRemainingColumn())
+    try:
+        with Progress(*columns, console=err_console, transient=True) as bar:
+            task = bar.add_task("batch", total=None)
+            summary = run_batch(
+                spec,
+                out_dir,
+                workers=workers,
+                scheduler=scheduler,
+                resume=resume,
+                keep_trajectories=keep_trajectories,
+                chunk_size=chunk_size,
+                progress=lambda done, total: bar.update(task, completed=done, total=total),
+            )
+    except ConfigError as exc:
+        fail(str(exc))
+    except BatchInterrupted as exc:
+        s = exc.summary
+        err_console.print(
+            f"blfquad: {exc.reason}: {s['runs_done']} of {s['runs']} runs are in {out_dir / 'runs.csv'}; "
+            "run the same command with --resume to complete them",
+            markup=False,
+            highlight=False,
+        )
+        raise typer.Exit(130 if "Ctrl-C" in exc.reason else 1) from None
+    m = summary["metrics"]
+    tab = Table(title=f"{spec.scenario} / {spec.controller}: {summary['runs']} runs (mean, p95, worst)")
+    tab.add_column("metric")
+    for col in ("mean", "p95", "worst"):
+        tab.add_column(col, justify="right")
+    for name, st in m.items():
+        if st["n"]:
+            tab.add_row(name, *(f"{st[c]:.4g}" for c in ("mean", "p95", "worst")))
+    console.print(tab)
+    counts = ", ".join(f"{k} {v}" for k, v in summary["status_counts"].items() if v)
+    rate = summary["drone_steps_per_s"]
+    console.print(
+        f"success rate {summary['success_rate']:.3f} ({counts}); {summary['drone_steps']:,} drone-steps in "
+        f"{summary['wall_time_s']:.2f} s = {rate:,.0f} steps/s"
+    )
+    for f in summary["files"]:
+        console.print(f"wrote {out_dir / f}")

@@ -164,10 +164,16 @@ class Result:
             }
         return ev
 
+    def log_index(self, name: str) -> int:
+        """Index of a log column by name (see :func:`log_columns`)."""
+        names = [c[0] for c in log_columns()]
+        if name not in names:
+            raise KeyError(f"no log column {name!r}; columns: {', '.join(names)}")
+        return names.index(name)
+
     def column(self, name: str) -> np.ndarray:
         """One log column by name (see :func:`log_columns`)."""
-        names = [c[0] for c in log_columns()]
-        return self.log[: self.samples, names.index(name)]
+        return self.log[: self.samples, self.log_index(name)]
 
     @property
     def samples(self) -> int:

@@ -55,7 +55,51 @@ def resolve(
     else:
         cfg = build_config(scenario, sets, seed)
     gains = controller_gains(cfg.controller, controller)
+    if controller == "ftaqc":
+        check_initial_barrier(cfg, gains)
     return cfg, gains
+
+
+def check_initial_barrier(cfg: Config, gains) -> None:
+    """The proposed controller needs the initial errors inside the initial barriers: |z_{i,1}(0)| < Phi_{i,1}(0)
+    and |z_{i,2}(0)| < Phi_{i,2}(0) (q(0) = 0, so z = e; the filter starts at xi(0) = alpha(0), eq. 19), for the
+    channels whose reference is known before the flight (x, y, z, psi). Raises ConfigError naming the key."""
+    from blfquad.control.boundary import boundary_eval, boundary_init
+    from blfquad.control.common import H_BND1, H_BND2, H_BSCALE
+    from blfquad.scenarios.reference import pack_reference
+    from blfquad.simulation.build import initial_state, pack_header
+
+    r = cfg.reference
+    rp = pack_reference(r.kind, r.period_s, r.radius_m, r.height_amp_m, r.altitude_m, r.yaw_amp_rad,
+                        tuple(r.center_m))
+    ref = np.empty(REF_SIZE)
+    reference(0.0, rp, ref)
+    header = pack_header(cfg, gains.att_ref_wn, gains.att_ref_damping)
+    bp1 = header[H_BND1 : H_BND1 + len(header[H_BND1:H_BND2])]
+    bp2 = header[H_BND2 : H_BSCALE]
+    x0 = initial_state(cfg)
+    names = {0: ("x", 0, 6, 0, 3, "m"), 1: ("y", 1, 7, 1, 4, "m"), 2: ("z", 2, 8, 2, 5, "m"),
+             5: ("psi", 5, 11, 9, 10, "rad")}
+    for i, (axis, ix, iv, ir, ird, unit) in names.items():
+        phi1, phi1d, _ = boundary_eval(0.0, bp1, boundary_init(bp1))
+        phi2, _, _ = boundary_eval(0.0, bp2, boundary_init(bp2))
+        sc1, sc2 = header[H_BSCALE + i], header[H_BSCALE + 6 + i]
+        phi1, phi1d, phi2 = sc1 * phi1, sc1 * phi1d, sc2 * phi2
+        e1 = x0[ix] - ref[ir]
+        key = "initial.euler" if axis == "psi" else "initial.position"
+        if not abs(e1) < phi1:
+            raise ConfigError(
+                f"{key}: the initial {axis} error {e1:+.4g} {unit} must be inside the initial barrier "
+                f"Phi_{{{i + 1},1}}(0) = {phi1:.4g} {unit} (ftaqc; eq. 22 is undefined outside)"
+            )
+        alpha0 = -gains.k1[i] * e1 + ref[ird] + e1 * phi1d / phi1
+        z2 = x0[iv] - alpha0
+        key = "initial.euler_rates" if axis == "psi" else "initial.velocity"
+        if not abs(z2) < phi2:
+            raise ConfigError(
+                f"{key}: the initial {axis} rate error z_{{{i + 1},2}}(0) = {z2:+.4g} {unit}/s must be inside "
+                f"Phi_{{{i + 1},2}}(0) = {phi2:.4g} {unit}/s (ftaqc; eq. 29 is undefined outside)"
+            )
 
 
 def resolved_config(cfg: Config, controller: str, gains) -> dict:
