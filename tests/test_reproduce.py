@@ -1,0 +1,60 @@
+"""`blfquad reproduce` end to end, shortened (the test-only --set override)."""
+
+from __future__ import annotations
+
+import json
+
+import matplotlib.image as mpimg
+import pytest
+from typer.testing import CliRunner
+
+from blfquad.analysis.reproduce import PAPER_TABLE3, TABLE_AXES
+from blfquad.cli import app
+
+FIGS = ["fig02.png"] + [f"fig{n:02d}.png" for n in range(5, 13)]
+
+
+@pytest.fixture(scope="module")
+def reproduced(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rep")
+    res = CliRunner().invoke(app, ["reproduce", "--out", str(out), "--set", "duration_s=4"])
+    assert res.exit_code == 0, res.output
+    return out, res.output
+
+
+def test_every_file_is_written(reproduced):
+    out, _ = reproduced
+    for name in ["table3.json", "table3.md", *FIGS]:
+        assert (out / name).stat().st_size > 0, name
+    for c in ("ftaqc", "fls-pid", "pid"):
+        assert (out / c / "result.json").exists() and (out / c / "trajectory.csv").exists()
+
+
+def test_table3_measured_values_equal_each_runs_result_json(reproduced):
+    out, _ = reproduced
+    doc = json.loads((out / "table3.json").read_text())
+    assert doc["paper"] == PAPER_TABLE3
+    for c in ("ftaqc", "fls-pid"):
+        run = json.loads((out / c / "result.json").read_text())
+        assert run["duration_s"] == 4.0
+        for a in TABLE_AXES:
+            assert doc["measured"][c][a] == run["metrics"][a]
+    assert set(doc["measured_equal_budget"]) == {"ftaqc", "fls-pid", "pid"}
+
+
+def test_figures_are_valid_pngs(reproduced):
+    out, _ = reproduced
+    for name in FIGS:
+        data = (out / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n", name
+        img = mpimg.imread(out / name)
+        assert img.shape[0] > 300 and img.shape[1] > 500, name
+
+
+def test_markdown_table_has_paper_and_measured_columns_for_each_metric(reproduced):
+    out, output = reproduced
+    md = (out / "table3.md").read_text()
+    for a in TABLE_AXES:
+        assert f"| {a} | MVTE | {PAPER_TABLE3['ftaqc'][a]['mvte']:.4f} |" in md
+    assert "of 8 measured numbers" in md
+    assert "Table 3" in output and "wrote" in output
