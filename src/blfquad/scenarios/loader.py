@@ -203,6 +203,22 @@ def build_config(scenario: str, sets: list[str] | None = None, seed: int | None 
         base = {k: v for k, v in raw.get("plant", {}).items() if k in vehicle_keys}
         raw["nominal"] = merge(base, raw["nominal"])
     try:
-        return Config(**raw)
+        cfg = Config(**raw)
     except ValidationError as exc:
         raise ConfigError(_format_validation(exc)) from None
+    if cfg.initial.position is None or cfg.initial.euler is None:
+        from blfquad.scenarios.reference import REF_SIZE, pack_reference, reference
+
+        r = cfg.reference
+        ref = [0.0] * REF_SIZE
+        import numpy as np
+
+        out = np.zeros(REF_SIZE)
+        reference(0.0, pack_reference(r.kind, r.period_s, r.radius_m, r.height_amp_m, r.altitude_m,
+                                      r.yaw_amp_rad, tuple(r.center_m)), out)
+        ref = [float(v) for v in out]
+        if cfg.initial.position is None:
+            cfg.initial.position = ref[0:3]
+        if cfg.initial.euler is None:
+            cfg.initial.euler = [0.0, 0.0, ref[9]]
+    return cfg

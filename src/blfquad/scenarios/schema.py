@@ -103,9 +103,12 @@ class DisturbanceConfig(Strict):
 
 
 class InitialConfig(Strict):
-    position: Vec3 = Field([0.0, 1.5, 2.0], description="m (the reference at t = 0)")
+    """The state at t = 0. ``position`` and ``euler`` left out start on the reference: its position at t = 0
+    and level with its yaw (resolved before the flight and written into result.json)."""
+
+    position: Vec3 | None = Field(None, description="m (default: the reference at t = 0)")
     velocity: Vec3 = Field([0.0, 0.0, 0.0], description="m/s")
-    euler: Vec3 = Field([0.0, 0.0, 0.0], description="rad, (phi, theta, psi)")
+    euler: Vec3 | None = Field(None, description="rad, (phi, theta, psi) (default: level, the reference yaw)")
     euler_rates: Vec3 = Field([0.0, 0.0, 0.0], description="rad/s")
 
 
