@@ -15,6 +15,8 @@ The same block (other parameters) smooths and differentiates the attitude refere
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import scipy.linalg
 from numba import njit
@@ -27,13 +29,21 @@ FS_SIZE = 3
 
 
 def filter_params(wn: float, damping: float, h: float) -> np.ndarray:
-    """Exact ZOH discretization of eq. 19 at step h [s] (natural frequency wn [rad/s], damping p)."""
+    """Exact ZOH discretization of eq. 19 at step h [s] (natural frequency wn [rad/s], damping p).
+
+    Memoized (scipy's ``expm`` costs ~0.5 ms, and batches pack the same filters thousands of times); the
+    result is a fresh array each call."""
+    return np.array(_filter_params(float(wn), float(damping), float(h)))
+
+
+@functools.lru_cache(maxsize=4096)
+def _filter_params(wn: float, damping: float, h: float) -> tuple[float, ...]:
     a = np.array([[0.0, 1.0], [-wn * wn, -2.0 * damping * wn]])
     m = np.zeros((3, 3))
     m[:2, :2] = a * h
     m[:2, 2] = np.array([0.0, wn * wn]) * h
     e = scipy.linalg.expm(m)
-    return np.array([e[0, 0], e[0, 1], e[1, 0], e[1, 1], e[0, 2], e[1, 2], wn, damping])
+    return (e[0, 0], e[0, 1], e[1, 0], e[1, 1], e[0, 2], e[1, 2], wn, damping)
 
 
 @njit(cache=True, error_model="numpy")

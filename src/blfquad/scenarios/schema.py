@@ -195,7 +195,7 @@ class Config(Strict):
     duration_s: PosFloat = Field(60.0, description="s (two periods of the 30 s reference)")
     plant_dt_s: PosFloat = Field(0.001, description="s, RK4 step")
     control_dt_s: PosFloat = Field(0.001, description="s, controller sample time")
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Annotated[int, Field(ge=0, le=2**32 - 1)] = 0
     plant: PlantConfig = PlantConfig()
     nominal: VehicleConfig | None = Field(None, description="the controller's vehicle model (default: plant)")
     reference: ReferenceConfig = ReferenceConfig()
