@@ -392,3 +392,20 @@ def test_ftaqc_flight_is_bit_identical_run_to_run():
     assert np.array_equal(a.summary, b.summary)
     assert a.transmissions == b.transmissions
     assert a.metrics == b.metrics
+
+
+def test_rbf_lattice_basis_equals_the_direct_gaussian_of_eq15():
+    """The hot loop's one-exponential form of eq. 15 (Table 2's centres lie on a lattice of step 2)."""
+    from blfquad.control.rbf import lattice, rbf_basis, rbf_basis_2d
+
+    centres = np.array([-10.0, -6.0, -2.0, 0.0, 2.0, 6.0, 10.0])
+    step, mult = lattice(centres)
+    assert step == 2.0 and list(mult) == [-5, -3, -1, 0, 1, 3, 5]
+    const = np.exp(-centres**2 / 9.0)
+    rng = np.random.default_rng(3)
+    fast, ref = np.empty(7), np.empty(7)
+    for x0, x1 in [*rng.normal(0, 3, (300, 2)), (40.0, 40.0), (-80.0, 3.0), (1e6, -1e6)]:
+        rbf_basis_2d(x0, x1, centres, 3.0, step, mult, const, fast)
+        rbf_basis(np.array([x0, x1]), centres, 3.0, ref)
+        np.testing.assert_allclose(fast, ref, rtol=1e-12, atol=1e-300)
+    assert lattice([0.5, np.pi])[0] == 0.0  # no common step: the direct formula is used

@@ -46,7 +46,7 @@ def _filter_params(wn: float, damping: float, h: float) -> tuple[float, ...]:
     return (e[0, 0], e[0, 1], e[1, 0], e[1, 1], e[0, 2], e[1, 2], wn, damping)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def filter_output(alpha: float, fp: np.ndarray, fs: np.ndarray) -> tuple[float, float]:
     """(xi, xi_dot) at the current sample; on the first call the filter is set to xi = alpha, xi_dot = 0."""
     if fs[FS_INIT] == 0.0:
@@ -56,7 +56,7 @@ def filter_output(alpha: float, fp: np.ndarray, fs: np.ndarray) -> tuple[float, 
     return fs[FS_XI], fs[FS_XIDOT]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def filter_advance(alpha: float, fp: np.ndarray, fs: np.ndarray) -> None:
     """Advance the filter one step with the input alpha held (exact update of eq. 19)."""
     x0, x1 = fs[FS_XI], fs[FS_XIDOT]
@@ -64,7 +64,7 @@ def filter_advance(alpha: float, fp: np.ndarray, fs: np.ndarray) -> None:
     fs[FS_XIDOT] = fp[2] * x0 + fp[3] * x1 + fp[5] * alpha
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def filter_accel(alpha: float, fp: np.ndarray, fs: np.ndarray) -> float:
     """xi'' at the current sample from eq. 19 itself: -2 p wn xi' - wn^2 (xi - alpha)."""
     wn, p = fp[6], fp[7]

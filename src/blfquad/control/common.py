@@ -76,7 +76,7 @@ def init_common_state(cp: np.ndarray, size: int) -> np.ndarray:
     return cs
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def quantize(i: int, u: float, cp: np.ndarray, cs: np.ndarray) -> float:
     """Q(u) of eqs. 4-5 on quantizer slot i (0..5), counting transmissions; identity when disabled."""
     if cp[H_QON] == 0.0:
@@ -89,7 +89,7 @@ def quantize(i: int, u: float, cp: np.ndarray, cs: np.ndarray) -> float:
     return q
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def quantize_channel(i: int, u: float, cp: np.ndarray, cs: np.ndarray) -> float:
     """Quantizer on channel input u_{i+1} when the placement is "channels" (eq. 3), else identity."""
     if cp[H_QPLACE] == 0.0:
@@ -97,7 +97,7 @@ def quantize_channel(i: int, u: float, cp: np.ndarray, cs: np.ndarray) -> float:
     return u
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def attitude_reference(
     phi_raw: float, theta_raw: float, cp: np.ndarray, cs: np.ndarray
 ) -> tuple[float, float, float, float, float, float]:
@@ -117,7 +117,7 @@ def attitude_reference(
     return p, q, pd, qd, pdd, qdd
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def finish(u1: float, u2: float, u3: float, u4: float, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """Quantize U_1..U_4 (placement "commands"), clamp the thrust, and map to rotor forces (inverse eq. 2)."""
     uu = out[OUT_U : OUT_U + 4]
@@ -129,7 +129,7 @@ def finish(u1: float, u2: float, u3: float, u4: float, cp: np.ndarray, cs: np.nd
     inputs_to_forces(uu, cp[H_VEH : H_VEH + P_SIZE], out[OUT_F : OUT_F + 4])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def monitor_constraints(t: float, e1: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """For a controller without barriers: run the Phi_{i,1} boundary on its own errors, so that constraint
     violations are measured against the boundary the proposed controller would have used (design.md)."""

@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def extract_attitude(
     u1: float, u2: float, u3: float, psi_d: float, u3_min: float, tilt_max: float
 ) -> tuple[float, float, float]:

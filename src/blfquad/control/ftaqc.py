@@ -54,7 +54,7 @@ from blfquad.control.common import (
     quantize_channel,
 )
 from blfquad.control.extraction import extract_attitude
-from blfquad.control.rbf import rbf_adapt_decay, rbf_basis, rbf_output
+from blfquad.control.rbf import lattice, rbf_adapt_decay, rbf_basis_2d, rbf_output
 
 MAX_NODES = 32
 
@@ -77,7 +77,10 @@ F_SIGN = F_RBF + 1  # sign of eq. 31's cross term: +1 corrected, -1 printed
 F_EK1 = F_SIGN + 1  # 6 x exp(-k1 h): exact update of eq. 25's linear part
 F_EK2 = F_EK1 + 6  # 6 x exp(-k2 h): q2 of eq. 33 as resolved
 F_EW = F_EK2 + 6  # 6 x exp(-chi gamma h): exact update of eq. 32
-CP_SIZE = F_EW + 6
+F_RSTEP = F_EW + 6  # lattice step of the RBF centres (0: none), control/rbf.py rbf_basis_2d
+F_RMULT = F_RSTEP + 1  # MAX_NODES lattice multiples
+F_RCONST = F_RMULT + MAX_NODES  # MAX_NODES x exp(-A_j^2/B^2)
+CP_SIZE = F_RCONST + MAX_NODES
 
 # ---- state after the common header ------------------------------------------------------------------------
 G_FS = S_SIZE  # 6 command filter states
@@ -118,6 +121,11 @@ def pack_ftaqc(header: np.ndarray, g, cfg) -> np.ndarray:
     cp[F_EK1 : F_EK1 + 6] = np.exp(-np.asarray(g.k1) * h)
     cp[F_EK2 : F_EK2 + 6] = np.exp(-np.asarray(g.k2) * h)
     cp[F_EW : F_EW + 6] = np.exp(-np.asarray(g.chi) * np.asarray(g.gamma) * h)
+    step, mult = lattice(g.rbf_centres)
+    cp[F_RSTEP] = step
+    cp[F_RMULT : F_RMULT + len(mult)] = mult
+    cent = np.asarray(g.rbf_centres, dtype=np.float64)
+    cp[F_RCONST : F_RCONST + len(cent)] = np.exp(-cent * cent / (g.rbf_width * g.rbf_width))
     return cp
 
 
@@ -126,14 +134,14 @@ def init_ftaqc(cp: np.ndarray) -> np.ndarray:
     return init_common_state(cp, CS_SIZE)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def smoothed_control(eta: float, delta_i: float, big_delta: float, kappa: float) -> float:
     """Eq. 37: u = -eta Delta^2 / ((1 - kappa) sqrt(eta^2 Delta^2 + delta^2)); eta u <= 0 always."""
     ed = eta * big_delta
     return -eta * big_delta * big_delta / ((1.0 - kappa) * np.sqrt(ed * ed + delta_i * delta_i))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def ftaqc_channel(
     i: int,
     t: float,
@@ -181,12 +189,18 @@ def ftaqc_channel(
     n = int(cp[F_NRBF])
     w = cs[G_W + i * MAX_NODES : G_W + i * MAX_NODES + n]
     phi = cs[G_PHI : G_PHI + n]
-    xin = cs[G_X : G_X + 2]
-    xin[0] = e1
-    xin[1] = x2
     west = 0.0
     if cp[F_RBF] != 0.0:
-        rbf_basis(xin, cp[F_CENTRES : F_CENTRES + n], cp[F_WIDTH], phi)
+        rbf_basis_2d(
+            e1,
+            x2,
+            cp[F_CENTRES : F_CENTRES + n],
+            cp[F_WIDTH],
+            cp[F_RSTEP],
+            cp[F_RMULT : F_RMULT + n],
+            cp[F_RCONST : F_RCONST + n],
+            phi,
+        )
         west = rbf_output(w, phi)
     # step 7: intermediate law (eq. 31, corrected cross term)
     big_delta = k2 * e2 + cp[F_SIGN] * d2 * z1 / d1 + kd * eta + west + f_known - z2 * phi2d / phi2 - xi_dot

@@ -95,7 +95,7 @@ def init_pid(cp: np.ndarray) -> np.ndarray:
     return init_common_state(cp, CS_SIZE)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def pid_axis(j: int, e: float, ed: float, ff: float, cp: np.ndarray, cs: np.ndarray, fuzzy: bool) -> float:
     """One PID channel with feed-forward ``ff``; integrates e over the control step. With ``fuzzy`` the
     gains are K = K0 + K_scale * dK, dK from the fuzzy rule base on the scaled (e, e-dot)."""
@@ -123,7 +123,7 @@ def fls_pid_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs
     cascade_step(t, meas, ref, cp, cs, out, True)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def cascade_step(
     t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray, fuzzy: bool
 ) -> None:

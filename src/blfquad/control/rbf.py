@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def rbf_basis(x: np.ndarray, centres: np.ndarray, width: float, out: np.ndarray) -> None:
     """Eq. 15 for every node: out[j] = exp(-sum_k (x_k - A_j)^2 / (2 B^2))."""
     inv = 1.0 / (2.0 * width * width)
@@ -30,7 +30,7 @@ def rbf_basis(x: np.ndarray, centres: np.ndarray, width: float, out: np.ndarray)
         out[j] = np.exp(-acc * inv)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def rbf_output(w: np.ndarray, phi: np.ndarray) -> float:
     """W^T phi(X), the network's estimate of f_i + d_i (eq. 28)."""
     acc = 0.0
@@ -48,9 +48,65 @@ def rbf_adapt(w: np.ndarray, phi: np.ndarray, eta: float, chi: float, gamma: flo
         w[j] = decay * w[j] + gain * phi[j]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def rbf_adapt_decay(w: np.ndarray, phi: np.ndarray, eta: float, decay: float, gamma: float) -> None:
     """:func:`rbf_adapt` with ``decay = exp(-chi gamma h)`` precomputed (the hot loop's form)."""
     gain = (1.0 - decay) * eta / gamma
     for j in range(w.shape[0]):
         w[j] = decay * w[j] + gain * phi[j]
+
+
+def lattice(centres, max_power: int = 16) -> tuple[float, np.ndarray]:
+    """(d, m) with centres = d * m, m integers of magnitude <= max_power, if such a step d exists; else (0, [])."""
+    c = np.asarray(centres, dtype=np.float64)
+    nz = np.abs(c[c != 0.0])
+    if nz.size == 0:
+        return 0.0, np.zeros(0)
+    for d in sorted(set(nz.tolist())):
+        for div in range(1, max_power + 1):
+            step = d / div
+            m = c / step
+            if np.all(np.abs(m - np.round(m)) < 1e-12) and np.max(np.abs(m)) <= max_power:
+                return step, np.round(m)
+    return 0.0, np.zeros(0)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def rbf_basis_2d(
+    x0: float,
+    x1: float,
+    centres: np.ndarray,
+    width: float,
+    step: float,
+    mult: np.ndarray,
+    const: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """Eq. 15 for a 2-D input and centres A_j (1, 1), with one exponential instead of one per node when the
+    centres lie on a lattice A_j = step * m_j (Table 2's do, step 2):
+
+        phi_j = exp(-(x0^2 + x1^2)/(2B^2)) * exp(A_j (x0 + x1)/B^2) * exp(-A_j^2/B^2),
+        exp(A_j (x0 + x1)/B^2) = r^{m_j},  r = exp(step (x0 + x1)/B^2).
+
+    ``const[j] = exp(-A_j^2/B^2)`` is precomputed. Falls back to the direct formula when there is no lattice
+    or when r^{m_j} could leave the float range.
+    Agrees with :func:`rbf_basis` to a few ulps (tests/test_control_blocks.py)."""
+    inv = 1.0 / (width * width)
+    ssum = x0 + x1
+    arg = step * ssum * inv
+    if step <= 0.0 or not abs(arg) < 40.0:
+        for j in range(centres.shape[0]):
+            d0 = x0 - centres[j]
+            d1 = x1 - centres[j]
+            out[j] = np.exp(-(d0 * d0 + d1 * d1) * 0.5 * inv)
+        return
+    base = np.exp(-(x0 * x0 + x1 * x1) * 0.5 * inv)
+    r = np.exp(arg)
+    rinv = 1.0 / r
+    for j in range(centres.shape[0]):
+        m = int(mult[j])
+        f = r if m > 0 else rinv
+        p = 1.0
+        for _ in range(abs(m)):
+            p *= f
+        out[j] = base * p * const[j]

@@ -27,7 +27,7 @@ def derivative(
     derivative_d(s, u, omega, p, d0, d1, d2, d3, d4, d5, out)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def derivative_d(
     s: np.ndarray,
     u: np.ndarray,
@@ -64,7 +64,7 @@ def derivative_d(
     out[11] = a[9] * dphi * dtheta - a[10] * dpsi + d5 + u[3]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def rk4_step(
     t: float,
     s: np.ndarray,

@@ -5,7 +5,8 @@ frame drag, wind), with the native backend's metrics, log layout, result.json an
 One control sample k (t_k = k h, h = ``control_dt_s``):
 
 1. RotorPy's state (position, velocity, quaternion [i, j, k, w], body rates) -> eq. 1's 12-vector (ZYX Euler
-   angles and Euler rates, plant/attitude.py; psi is unwrapped to stay continuous);
+   angles and Euler rates, plant/attitude.py; psi is unwrapped to stay continuous), and through the native
+   sensor model of ``[sensor]`` (plant/sensing.py, same seed, same noise) to the measurement;
 2. the reference, then the compiled controller (``engine.controller_step``) writes rotor forces out[OUT_F:];
 3. ``engine.record_sample``: the native bookkeeping (clip to the vehicle's rotor limits, metrics, constraint
    counts, log row);
@@ -16,7 +17,9 @@ One control sample k (t_k = k h, h = ``control_dt_s``):
    plus a yaw flip, which no renumbering alone can express (tests/test_rotorpy.py checks each axis);
 5. RotorPy integrates one control interval with the speeds held (``Multirotor.step``: ``solve_ivp`` RK45, its
    default), with the wind of ``[wind]`` evaluated at t_k and the ``[disturbance]`` d_1..d_6 added as
-   accelerations exactly as eq. 1 adds them (:class:`DisturbedMultirotor`);
+   accelerations exactly as eq. 1 adds them (:class:`DisturbedMultirotor`); a ``plant.rotor_fault_*`` scales
+   the speed of the RotorPy rotor in that rotor's quadrant by sqrt(effectiveness) (its thrust and torque by
+   the effectiveness, as the native plant does) from the fault time;
 6. ``engine.check_divergence`` on the new state.
 
 Why ``cmd_motor_speeds``: the controllers end in four rotor forces (their own allocation, eq. 2 inverted), so
@@ -47,13 +50,15 @@ from blfquad.plant import qdrone_rotorpy_params
 from blfquad.plant.attitude import body_rates, euler_rates, euler_to_quat, quat_to_euler
 from blfquad.plant.dynamics import N_STATE
 from blfquad.plant.mixing import forces_to_inputs
+from blfquad.plant.params import P_SENS
+from blfquad.plant.sensing import SP_SIZE, measure, seed_sensor
 from blfquad.scenarios.disturbance import KINDS as DISTURBANCE_KINDS
 from blfquad.scenarios.disturbance import disturbance
 from blfquad.scenarios.loader import ConfigError
 from blfquad.scenarios.reference import REF_SIZE, reference
 from blfquad.scenarios.schema import Config, VehicleConfig, WindConfig
 from blfquad.simulation import engine as en
-from blfquad.simulation.build import initial_state, pack, vehicle
+from blfquad.simulation.build import initial_aux, initial_state, pack, plant_vector, vehicle
 from blfquad.simulation.result import Result
 from blfquad.simulation.runner import _version, resolve, resolved_config
 
@@ -151,7 +156,8 @@ def rotorpy_setup(cfg: Config) -> RotorPySetup:
     The nominal model defaults to the resulting vehicle; keys set in ``[nominal]`` override it.
     """
     plant = cfg.plant
-    _refuse_unsupported(cfg)
+    if cfg.wind.kind == "dryden":
+        dryden_class()  # refuse before the flight
     params = vehicle_params(plant.rotorpy_vehicle)
     given = plant.model_fields_set
     notes: list[str] = []
@@ -195,11 +201,15 @@ def rotorpy_setup(cfg: Config) -> RotorPySetup:
     return RotorPySetup(plant.rotorpy_vehicle, params, veh, cfg2, aero, ideal, gravity, notes)
 
 
-def _refuse_unsupported(cfg: Config) -> None:
-    if cfg.plant.rotor_fault_index != 0:
-        raise ConfigError("plant.rotor_fault_index: rotor faults are not modelled on the rotorpy backend (use 0)")
-    if cfg.sensor.kind != "ideal":
-        raise ConfigError(f"sensor.kind: the rotorpy backend measures the true state (ideal), got {cfg.sensor.kind!r}")
+def fault_rotor(params: dict, blf_rotor: int) -> int:
+    """The RotorPy rotor (0..3) in the quadrant of blfquad's rotor ``blf_rotor`` (1..4, eq. 2's numbering:
+    rear left, front left, front right, rear right)."""
+    sx, sy = {1: (-1, 1), 2: (1, 1), 3: (1, -1), 4: (-1, -1)}[blf_rotor]
+    for i, key in enumerate(params["rotor_pos"]):
+        p = params["rotor_pos"][key]
+        if np.sign(p[0]) == sx and np.sign(p[1]) == sy:
+            return i
+    raise ConfigError(f"plant.rotor_fault_index: the RotorPy vehicle has no rotor where rotor {blf_rotor} is")
 
 
 def allocation(params: dict, veh: VehicleConfig) -> np.ndarray:
@@ -261,6 +271,18 @@ class _OffsetWind:
         return self.offset + np.asarray(self.inner.update(t, position), dtype=float)
 
 
+def dryden_class() -> type:
+    """RotorPy's DrydenGust, or ConfigError: RotorPy 3.0's Dryden module imports torch."""
+    try:
+        from rotorpy.wind.dryden_winds import DrydenGust
+    except ImportError as exc:
+        raise ConfigError(
+            f"wind.kind: 'dryden' needs RotorPy's Dryden model, which imports torch ({exc}); "
+            "pip install torch, or choose none, constant or sinusoid"
+        ) from None
+    return DrydenGust
+
+
 def make_wind(wc: WindConfig, dt: float) -> Any:
     """A RotorPy wind model for ``[wind]`` (world frame, m/s)."""
     if wc.kind == "none":
@@ -270,14 +292,7 @@ def make_wind(wc: WindConfig, dt: float) -> Any:
     if wc.kind == "sinusoid":
         inner = SinusoidWind(np.array(wc.amplitude_m_s), np.array(wc.frequency_hz), np.array(wc.phase_s))
         return _OffsetWind(np.array(wc.velocity_m_s), inner)
-    try:
-        from rotorpy.wind.dryden_winds import DrydenGust
-    except ImportError as exc:
-        raise ConfigError(
-            f"wind.kind: 'dryden' needs RotorPy's Dryden model, which imports torch ({exc}); "
-            "pip install torch, or choose none, constant or sinusoid"
-        ) from None
-    return DrydenGust(
+    return dryden_class()(
         dt=dt, avg_wind=np.array(wc.velocity_m_s), sig_wind=np.array(wc.amplitude_m_s), altitude=wc.altitude_m
     )
 
@@ -347,6 +362,11 @@ def _fly(su: RotorPySetup, dp: np.ndarray, rp: np.ndarray, control: ControlHook,
     amap = allocation(params, su.vehicle)
     pp = vehicle(su.vehicle).pack()  # rotor limits for the bookkeeping's clip
     k_eta, w_min, w_max = params["k_eta"], params["rotor_speed_min"], params["rotor_speed_max"]
+    pl = cfg.plant
+    faulty = fault_rotor(params, pl.rotor_fault_index) if pl.rotor_fault_index else -1
+    fault_gain = float(np.sqrt(pl.rotor_fault_effectiveness))  # thrust and torque scale with speed^2
+    sp = plant_vector(cfg)[P_SENS : P_SENS + SP_SIZE]  # the native sensor model, fed the RotorPy state
+    aux = initial_aux(cfg)
     x = initial_state(cfg)
     f0 = np.full(4, su.vehicle.mass * su.gravity / 4.0)
     state = rotorpy_state(x, np.clip(speeds_from_forces(amap @ f0, k_eta), w_min, w_max))
@@ -361,18 +381,22 @@ def _fly(su: RotorPySetup, dp: np.ndarray, rp: np.ndarray, control: ControlHook,
     box = cfg.limits.box_m
     rng_state = np.random.get_state()  # RotorPy's Dryden model draws from numpy's global generator
     np.random.seed(cfg.seed)
+    seed_sensor(sp)
     t0 = time.perf_counter()
     try:
         for k in range(n_ctrl):
             t = k * h
             reference(t, rp, ref)
-            meas[:] = x
+            measure(k, t, h, x, meas, sp, aux)
             speeds = control(t, state, meas, ref, out)
             row = logarr[k] if log else dummy
             if en.record_sample(k, t, x, ref, out, pp, f_cmd, e, summary, row, log):
                 break
             if speeds is None:
                 speeds = speeds_from_forces(amap @ f_cmd, k_eta)
+            if faulty >= 0 and t >= pl.rotor_fault_time_s:
+                speeds = speeds.copy()
+                speeds[faulty] *= fault_gain
             if su.ideal_motors:
                 state["rotor_speeds"] = np.clip(speeds, w_min, w_max)
             state["wind"] = np.asarray(wind.update(t, state["x"]), dtype=float)
@@ -456,7 +480,8 @@ def simulate_rotorpy_controller(
 ) -> Result:
     """Fly a controller with RotorPy's interface (``update(t, state, flat_output)`` returning a dict with
     ``cmd_motor_speeds``, e.g. RotorPy's ``SE3Control``) on the RotorPy plant of a scenario, through the same
-    bookkeeping. Its speeds go to the plant unchanged; the log's rotor forces are their k_eta Omega^2 mapped
+    bookkeeping. It sees RotorPy's true state (not ``[sensor]``). Its speeds go to the plant unchanged (a rotor
+    fault still applies); the log's rotor forces are their k_eta Omega^2 mapped
     back to eq. 2's numbering, phi_d/theta_d come from ``cmd_q`` when given, and the constraint monitor runs
     the Phi_{i,1} boundary on the errors as for the baselines."""
     cfg, gains = resolve(scenario, "pid", sets, seed)
@@ -477,7 +502,7 @@ def simulate_rotorpy_controller(
             qd = np.asarray(cmd["cmd_q"], dtype=float)
             phi_d, theta_d, _ = quat_to_euler(qd[0], qd[1], qd[2], qd[3])
             out[cm.OUT_ATT], out[cm.OUT_ATT + 1] = phi_d, theta_d
-        e1[:] = (meas[0] - ref[0], meas[1] - ref[1], meas[2] - ref[2])
+        e1[:3] = (meas[0] - ref[0], meas[1] - ref[1], meas[2] - ref[2])
         e1[3:] = (meas[3] - out[cm.OUT_ATT], meas[4] - out[cm.OUT_ATT + 1], meas[5] - ref[9])
         cm.monitor_constraints(t, e1, p.cp, p.cs, out)
         return speeds
@@ -489,6 +514,50 @@ def simulate_rotorpy_controller(
     return Result(
         scenario=cfg.scenario,
         controller=label,
+        config=conf,
+        summary=summary,
+        log=logarr,
+        transmissions=0,
+        wall_time_s=wall,
+        version=_version(),
+        extra=_info(su),
+    )
+
+
+def simulate_rotorpy_python(cfg: Config, ctrl: Any, log: bool = True) -> Result:
+    """A user's Python controller (runner.py's ``PythonController``: ``reset()``, ``update(t, state, reference)``
+    returning U_1..U_4 of eq. 2) on the RotorPy plant, as runner.py's slower path flies it on the native one:
+    inputs mapped to rotor forces with the nominal vehicle, then the same bookkeeping and rotor map."""
+    from blfquad.plant.mixing import inputs_to_forces
+    from blfquad.scenarios.loader import controller_gains
+
+    su = rotorpy_setup(cfg)
+    gains = controller_gains(cfg.controller, "pid")
+    p = pack(su.cfg, "pid", gains)  # reference, disturbance and the monitor's boundary, as runner.py does
+    update = getattr(ctrl, "update", None) or getattr(ctrl, "step", None)
+    if update is None or not hasattr(ctrl, "reset"):
+        raise ConfigError("controller: a Python controller needs reset() and update(t, state, reference)")
+    ctrl.reset()
+    nominal = vehicle(su.cfg.nominal).pack()
+    e1 = np.empty(6)
+
+    def control(t: float, state: dict, meas: np.ndarray, ref: np.ndarray, out: np.ndarray) -> None:
+        cmd = np.asarray(update(t, meas.copy(), ref.copy()), dtype=np.float64).reshape(-1)
+        if cmd.shape != (4,):
+            raise ConfigError(f"controller.update: must return 4 values (U_1..U_4), got shape {cmd.shape}")
+        out[:] = 0.0
+        out[cm.OUT_U : cm.OUT_U + 4] = cmd
+        inputs_to_forces(cmd, nominal, out[cm.OUT_F : cm.OUT_F + 4])
+        e1[:] = (meas[0] - ref[0], meas[1] - ref[1], meas[2] - ref[2], meas[3], meas[4], meas[5] - ref[9])
+        cm.monitor_constraints(t, e1, p.cp, p.cs, out)
+
+    summary, logarr, wall = _fly(su, p.dp, p.rp, control, log)
+    name = type(ctrl).__name__
+    conf = resolved_config(su.cfg, "pid", gains)
+    conf["controller"] = {"name": name, "python": True}
+    return Result(
+        scenario=cfg.scenario,
+        controller=name,
         config=conf,
         summary=summary,
         log=logarr,
@@ -527,5 +596,6 @@ __all__ = [
     "rotorpy_setup",
     "simulate_rotorpy",
     "simulate_rotorpy_controller",
+    "simulate_rotorpy_python",
     "vehicle_params",
 ]

@@ -51,7 +51,7 @@ def pack_disturbance(
     return dp
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def disturbance(t: float, dp: np.ndarray) -> tuple[float, float, float, float, float, float]:
     """d_1..d_6 at time t [s] (Section 4 for the ``paper`` kind)."""
     kind = int(dp[D_KIND])

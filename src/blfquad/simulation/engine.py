@@ -77,7 +77,7 @@ def controller_step(
         se3_step(t, meas, ref, cp, cs, out)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def tracking_errors(x: np.ndarray, ref: np.ndarray, out: np.ndarray, e: np.ndarray) -> None:
     """e_{i,1} for the six channels: position and yaw against the reference, roll and pitch against the
     attitude references the controller extracted (eqs. 49-50), as in Figures 8-9."""
@@ -89,7 +89,7 @@ def tracking_errors(x: np.ndarray, ref: np.ndarray, out: np.ndarray, e: np.ndarr
     e[5] = x[5] - ref[9]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def advance_plant(
     t: float,
     x: np.ndarray,
@@ -114,7 +114,7 @@ def advance_plant(
         rk4_step(t + s * dt, x, u, omega, dt, pp, dp, work)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def record_sample(
     k: int,
     t: float,
@@ -190,7 +190,7 @@ def record_sample(
     return False
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def check_divergence(k: int, x: np.ndarray, box: float, res: np.ndarray) -> bool:
     """After the plant has advanced from sample k: a non-finite state, a tilt |phi| or |theta| >= 90 degrees
     or the position outside the box sets the status (at sample k + 1). True means stop."""
@@ -211,7 +211,7 @@ def check_divergence(k: int, x: np.ndarray, box: float, res: np.ndarray) -> bool
     return False
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def finish_sample(
     k: int,
     x: np.ndarray,
