@@ -251,3 +251,45 @@ def batch(
     )
     for f in summary["files"]:
         console.print(f"wrote {out_dir / f}")
+
+
+@app.command()
+def crosscheck(
+    scenario: Annotated[str, typer.Argument(help="preset name (blfquad list) or a TOML file")],
+    controller: Annotated[str, typer.Option("--controller", "-c", help="built-in controller name")] = "ftaqc",
+    out: Annotated[Path | None, typer.Option(help="output folder")] = None,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="KEY=VALUE override of both runs, TOML value")] = None,
+    seed: Annotated[int | None, typer.Option(help="random seed")] = None,
+) -> None:
+    """Fly SCENARIO on the native plant and on RotorPy (needs blfquad[rotorpy]); print the metrics side by side;
+    write DIR/native/ and DIR/rotorpy/ (result.json, trajectory.csv), DIR/crosscheck.json and DIR/crosscheck.png."""
+    from blfquad.analysis.crosscheck import BACKENDS, check_inputs
+    from blfquad.analysis.crosscheck import crosscheck as run_crosscheck
+
+    if seed is not None and seed < 0:
+        fail(f"--seed: must be >= 0, got {seed}")
+    out_path = out or Path("blfquad-out") / "crosscheck"
+    if out_path.exists() and not out_path.is_dir():
+        fail(f"--out {out_path}: exists and is not a folder")
+    try:
+        check_inputs(scenario, controller, set_ or [], seed)  # validate both runs before anything is created
+    except ConfigError as exc:
+        fail(str(exc))
+    out_dir = check_out_dir(out_path)
+    try:
+        with console.status(f"flying {scenario} with {controller} ...") as status:
+            doc, results = run_crosscheck(scenario, controller, set_ or [], seed, out_dir, progress=status.update)
+    except ConfigError as exc:
+        fail(str(exc))
+    title = f"{doc['scenario']} / {controller}: native plant vs RotorPy {doc['rotorpy_vehicle']} (MVTE, RMSVTE)"
+    console.print(metrics_table(title, {b: results[b].metrics for b in BACKENDS}))
+    for b in BACKENDS:
+        r = results[b]
+        when = f" at t = {r.status_time_s:.3f} s ({r.status_detail})" if r.status_time_s is not None else ""
+        console.print(
+            f"{b}: {r.status}{when}; barrier violations: {r.constraints['violations']}; wall time {r.wall_time_s:.2f} s"
+        )
+    for note in doc["notes"]:
+        console.print(f"note: {note}")
+    for f in doc["files"]:
+        console.print(f"wrote {f}")

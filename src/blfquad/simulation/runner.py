@@ -156,10 +156,18 @@ def simulate(
 def _simulate_python(scenario, ctrl: PythonController, sets, seed, log: bool) -> Result:
     """The slower path for a user's controller: the same plant, limits, metrics and divergence checks."""
     cfg, gains = resolve(scenario, "pid", sets, seed)
-    p = pack(cfg, "pid", gains)  # plant, reference, disturbance, monitor boundary: as for any controller
     update = getattr(ctrl, "update", None) or getattr(ctrl, "step", None)
     if update is None or not hasattr(ctrl, "reset"):
         raise ConfigError("controller: a Python controller needs reset() and update(t, state, reference)")
+    if cfg.plant.backend == "rotorpy":
+        try:
+            from blfquad.plant.rotorpy_backend import simulate_rotorpy_python
+        except ImportError as exc:
+            raise ConfigError(
+                f"plant.backend: 'rotorpy' needs the optional extra: pip install 'blfquad[rotorpy]' ({exc})"
+            ) from None
+        return simulate_rotorpy_python(cfg, ctrl, log)
+    p = pack(cfg, "pid", gains)  # plant, reference, disturbance, monitor boundary: as for any controller
     ctrl.reset()
     summary = en.new_summary()
     logarr = np.zeros((p.n_ctrl if log else 0, en.L_SIZE))
