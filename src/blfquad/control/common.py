@@ -23,6 +23,7 @@ from numba import njit
 
 from blfquad.control.boundary import BP_SIZE, BS_SIZE, boundary_init, boundary_step
 from blfquad.control.command_filter import FP_SIZE, FS_SIZE, filter_accel, filter_advance, filter_output
+from blfquad.control.extraction import extract_attitude
 from blfquad.control.quantizer import QS_SIZE, quantizer_init, quantizer_step
 from blfquad.plant.mixing import inputs_to_forces
 from blfquad.plant.params import P_SIZE
@@ -115,6 +116,36 @@ def attitude_reference(
     filter_advance(phi_raw, fp, f_phi)
     filter_advance(theta_raw, fp, f_th)
     return p, q, pd, qd, pdd, qdd
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def position_stage(
+    ux: float, uy: float, uz: float, psi_d: float, cp: np.ndarray, cs: np.ndarray, out: np.ndarray
+) -> tuple[float, float, float, float, float, float, float]:
+    """From the position channels' u_1..u_3 (eqs. 46-48) to the attitude loop's references: quantize
+    (placement "channels"), extract phi_d, theta_d, U_1 (eqs. 49-51) and filter the angles. Logs u, Q(u) and
+    the references; returns (U_1, phi_d, theta_d, phi_d', theta_d', phi_d'', theta_d'')."""
+    out[OUT_URAW], out[OUT_URAW + 1], out[OUT_URAW + 2] = ux, uy, uz
+    qx = quantize_channel(0, ux, cp, cs)
+    qy = quantize_channel(1, uy, cp, cs)
+    qz = quantize_channel(2, uz, cp, cs)
+    out[OUT_UQ], out[OUT_UQ + 1], out[OUT_UQ + 2] = qx, qy, qz
+    phi_raw, theta_raw, u1 = extract_attitude(qx, qy, qz, psi_d, cp[H_U3MIN], cp[H_TILT])
+    phd, thd, phdd, thdd, phddd, thddd = attitude_reference(phi_raw, theta_raw, cp, cs)
+    out[OUT_ATT], out[OUT_ATT + 1], out[OUT_ATT + 2], out[OUT_ATT + 3] = phd, thd, phdd, thdd
+    return u1, phd, thd, phdd, thdd, phddd, thddd
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def attitude_stage(u1: float, u4: float, u5: float, u6: float, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
+    """From the attitude channels' u_4..u_6 to rotor commands: quantize (placement "channels"), log, and
+    :func:`finish`."""
+    out[OUT_URAW + 3], out[OUT_URAW + 4], out[OUT_URAW + 5] = u4, u5, u6
+    q4 = quantize_channel(3, u4, cp, cs)
+    q5 = quantize_channel(4, u5, cp, cs)
+    q6 = quantize_channel(5, u6, cp, cs)
+    out[OUT_UQ + 3], out[OUT_UQ + 4], out[OUT_UQ + 5] = q4, q5, q6
+    finish(u1, q4, q5, q6, cp, cs, out)
 
 
 @njit(cache=True, error_model="numpy", inline="always")

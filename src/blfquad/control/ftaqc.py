@@ -36,24 +36,17 @@ from blfquad.control.common import (
     H_DT,
     H_G,
     H_SIZE,
-    H_TILT,
-    H_U3MIN,
-    OUT_ATT,
     OUT_PHI1,
     OUT_PHI2,
-    OUT_UQ,
-    OUT_URAW,
     OUT_Z1,
     OUT_Z2,
     S_BND1,
     S_BND2,
     S_SIZE,
-    attitude_reference,
-    finish,
+    attitude_stage,
     init_common_state,
-    quantize_channel,
+    position_stage,
 )
-from blfquad.control.extraction import extract_attitude
 from blfquad.control.rbf import lattice, rbf_adapt_decay, rbf_basis_2d, rbf_output
 
 MAX_NODES = 32
@@ -228,20 +221,8 @@ def ftaqc_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: 
     ux = ftaqc_channel(0, t, meas[0], meas[6], ref[0], ref[3], 0.0, cp, cs, out)
     uy = ftaqc_channel(1, t, meas[1], meas[7], ref[1], ref[4], 0.0, cp, cs, out)
     uz = ftaqc_channel(2, t, meas[2], meas[8], ref[2], ref[5], g_ff, cp, cs, out)
-    out[OUT_URAW], out[OUT_URAW + 1], out[OUT_URAW + 2] = ux, uy, uz
-    qx = quantize_channel(0, ux, cp, cs)
-    qy = quantize_channel(1, uy, cp, cs)
-    qz = quantize_channel(2, uz, cp, cs)
-    out[OUT_UQ], out[OUT_UQ + 1], out[OUT_UQ + 2] = qx, qy, qz
-    phi_raw, theta_raw, u1 = extract_attitude(qx, qy, qz, ref[9], cp[H_U3MIN], cp[H_TILT])
-    phd, thd, phdd, thdd, _, _ = attitude_reference(phi_raw, theta_raw, cp, cs)
-    out[OUT_ATT], out[OUT_ATT + 1], out[OUT_ATT + 2], out[OUT_ATT + 3] = phd, thd, phdd, thdd
+    u1, phd, thd, phdd, thdd, _, _ = position_stage(ux, uy, uz, ref[9], cp, cs, out)
     u4 = ftaqc_channel(3, t, meas[3], meas[9], phd, phdd, 0.0, cp, cs, out)
     u5 = ftaqc_channel(4, t, meas[4], meas[10], thd, thdd, 0.0, cp, cs, out)
     u6 = ftaqc_channel(5, t, meas[5], meas[11], ref[9], ref[10], 0.0, cp, cs, out)
-    out[OUT_URAW + 3], out[OUT_URAW + 4], out[OUT_URAW + 5] = u4, u5, u6
-    q4 = quantize_channel(3, u4, cp, cs)
-    q5 = quantize_channel(4, u5, cp, cs)
-    q6 = quantize_channel(5, u6, cp, cs)
-    out[OUT_UQ + 3], out[OUT_UQ + 4], out[OUT_UQ + 5] = q4, q5, q6
-    finish(u1, q4, q5, q6, cp, cs, out)
+    attitude_stage(u1, u4, u5, u6, cp, cs, out)

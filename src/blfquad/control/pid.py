@@ -25,20 +25,13 @@ from blfquad.control.common import (
     H_DT,
     H_G,
     H_SIZE,
-    H_TILT,
-    H_U3MIN,
-    OUT_ATT,
-    OUT_UQ,
-    OUT_URAW,
     OUT_Z1,
     S_SIZE,
-    attitude_reference,
-    finish,
+    attitude_stage,
     init_common_state,
     monitor_constraints,
-    quantize_channel,
+    position_stage,
 )
-from blfquad.control.extraction import extract_attitude
 from blfquad.control.fuzzy import SCRATCH_SIZE, fuzzy_gains_into
 
 C_KP = H_SIZE  # 6 proportional gains (x, y, z, phi, theta, psi)
@@ -132,23 +125,11 @@ def cascade_step(
     ux = pid_axis(0, ref[0] - meas[0], ref[3] - meas[6], ref[6], cp, cs, fuzzy)
     uy = pid_axis(1, ref[1] - meas[1], ref[4] - meas[7], ref[7], cp, cs, fuzzy)
     uz = pid_axis(2, ref[2] - meas[2], ref[5] - meas[8], ref[8], cp, cs, fuzzy) + cp[H_G]
-    out[OUT_URAW], out[OUT_URAW + 1], out[OUT_URAW + 2] = ux, uy, uz
-    qx = quantize_channel(0, ux, cp, cs)
-    qy = quantize_channel(1, uy, cp, cs)
-    qz = quantize_channel(2, uz, cp, cs)
-    out[OUT_UQ], out[OUT_UQ + 1], out[OUT_UQ + 2] = qx, qy, qz
-    phi_raw, theta_raw, u1 = extract_attitude(qx, qy, qz, ref[9], cp[H_U3MIN], cp[H_TILT])
-    phd, thd, phdd, thdd, phddd, thddd = attitude_reference(phi_raw, theta_raw, cp, cs)
-    out[OUT_ATT], out[OUT_ATT + 1], out[OUT_ATT + 2], out[OUT_ATT + 3] = phd, thd, phdd, thdd
+    u1, phd, thd, phdd, thdd, phddd, thddd = position_stage(ux, uy, uz, ref[9], cp, cs, out)
     u4 = pid_axis(3, phd - meas[3], phdd - meas[9], phddd, cp, cs, fuzzy)
     u5 = pid_axis(4, thd - meas[4], thdd - meas[10], thddd, cp, cs, fuzzy)
     u6 = pid_axis(5, ref[9] - meas[5], ref[10] - meas[11], ref[11], cp, cs, fuzzy)
-    out[OUT_URAW + 3], out[OUT_URAW + 4], out[OUT_URAW + 5] = u4, u5, u6
-    q4 = quantize_channel(3, u4, cp, cs)
-    q5 = quantize_channel(4, u5, cp, cs)
-    q6 = quantize_channel(5, u6, cp, cs)
-    out[OUT_UQ + 3], out[OUT_UQ + 4], out[OUT_UQ + 5] = q4, q5, q6
-    finish(u1, q4, q5, q6, cp, cs, out)
+    attitude_stage(u1, u4, u5, u6, cp, cs, out)
     e1[0], e1[1], e1[2] = meas[0] - ref[0], meas[1] - ref[1], meas[2] - ref[2]
     e1[3], e1[4], e1[5] = meas[3] - phd, meas[4] - thd, meas[5] - ref[9]
     monitor_constraints(t, e1, cp, cs, out)

@@ -214,8 +214,13 @@ def build_config(scenario: str, sets: list[str] | None = None, seed: int | None 
         import numpy as np
 
         out = np.zeros(REF_SIZE)
-        reference(0.0, pack_reference(r.kind, r.period_s, r.radius_m, r.height_amp_m, r.altitude_m,
-                                      r.yaw_amp_rad, tuple(r.center_m)), out)
+        reference(
+            0.0,
+            pack_reference(
+                r.kind, r.period_s, r.radius_m, r.height_amp_m, r.altitude_m, r.yaw_amp_rad, tuple(r.center_m)
+            ),
+            out,
+        )
         ref = [float(v) for v in out]
         if cfg.initial.position is None:
             cfg.initial.position = ref[0:3]

@@ -70,16 +70,19 @@ def check_initial_barrier(cfg: Config, gains) -> None:
     from blfquad.simulation.build import initial_state, pack_header
 
     r = cfg.reference
-    rp = pack_reference(r.kind, r.period_s, r.radius_m, r.height_amp_m, r.altitude_m, r.yaw_amp_rad,
-                        tuple(r.center_m))
+    rp = pack_reference(r.kind, r.period_s, r.radius_m, r.height_amp_m, r.altitude_m, r.yaw_amp_rad, tuple(r.center_m))
     ref = np.empty(REF_SIZE)
     reference(0.0, rp, ref)
     header = pack_header(cfg, gains.att_ref_wn, gains.att_ref_damping)
     bp1 = header[H_BND1 : H_BND1 + len(header[H_BND1:H_BND2])]
-    bp2 = header[H_BND2 : H_BSCALE]
+    bp2 = header[H_BND2:H_BSCALE]
     x0 = initial_state(cfg)
-    names = {0: ("x", 0, 6, 0, 3, "m"), 1: ("y", 1, 7, 1, 4, "m"), 2: ("z", 2, 8, 2, 5, "m"),
-             5: ("psi", 5, 11, 9, 10, "rad")}
+    names = {
+        0: ("x", 0, 6, 0, 3, "m"),
+        1: ("y", 1, 7, 1, 4, "m"),
+        2: ("z", 2, 8, 2, 5, "m"),
+        5: ("psi", 5, 11, 9, 10, "rad"),
+    }
     for i, (axis, ix, iv, ir, ird, unit) in names.items():
         phi1, phi1d, _ = boundary_eval(0.0, bp1, boundary_init(bp1))
         phi2, _, _ = boundary_eval(0.0, bp2, boundary_init(bp2))
@@ -127,13 +130,7 @@ def simulate(
         return _simulate_python(scenario, controller, sets, seed, log)
     cfg, gains = resolve(scenario, controller, sets, seed)
     if cfg.plant.backend == "rotorpy":
-        try:
-            from blfquad.plant.rotorpy_backend import simulate_rotorpy
-        except ImportError as exc:
-            raise ConfigError(
-                f"plant.backend: 'rotorpy' needs the optional extra: pip install 'blfquad[rotorpy]' ({exc})"
-            ) from None
-        return simulate_rotorpy(cfg, controller, gains, log)
+        return _rotorpy_backend().simulate_rotorpy(cfg, controller, gains, log)
     p = pack(cfg, controller, gains)
     logarr = np.zeros((p.n_ctrl if log else 0, en.L_SIZE))
     x, f = p.x0.copy(), p.f0.copy()
@@ -153,6 +150,17 @@ def simulate(
     )
 
 
+def _rotorpy_backend():
+    """The RotorPy backend module, or ConfigError with the install hint when the extra is missing."""
+    try:
+        from blfquad.plant import rotorpy_backend
+    except ImportError as exc:
+        raise ConfigError(
+            f"plant.backend: 'rotorpy' needs the optional extra: pip install 'blfquad[rotorpy]' ({exc})"
+        ) from None
+    return rotorpy_backend
+
+
 def _simulate_python(scenario, ctrl: PythonController, sets, seed, log: bool) -> Result:
     """The slower path for a user's controller: the same plant, limits, metrics and divergence checks."""
     cfg, gains = resolve(scenario, "pid", sets, seed)
@@ -160,13 +168,7 @@ def _simulate_python(scenario, ctrl: PythonController, sets, seed, log: bool) ->
     if update is None or not hasattr(ctrl, "reset"):
         raise ConfigError("controller: a Python controller needs reset() and update(t, state, reference)")
     if cfg.plant.backend == "rotorpy":
-        try:
-            from blfquad.plant.rotorpy_backend import simulate_rotorpy_python
-        except ImportError as exc:
-            raise ConfigError(
-                f"plant.backend: 'rotorpy' needs the optional extra: pip install 'blfquad[rotorpy]' ({exc})"
-            ) from None
-        return simulate_rotorpy_python(cfg, ctrl, log)
+        return _rotorpy_backend().simulate_rotorpy_python(cfg, ctrl, log)
     p = pack(cfg, "pid", gains)  # plant, reference, disturbance, monitor boundary: as for any controller
     ctrl.reset()
     summary = en.new_summary()
