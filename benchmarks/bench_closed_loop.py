@@ -77,14 +77,14 @@ def main() -> None:
     floor = plant_only(60000, repeat)
     print(f"plant-only loop (RK4, eq. 1, no controller): {floor:,.0f} steps/s")
     with tempfile.TemporaryDirectory() as cache:
+        imp, first_cold = cold("ftaqc", cache)
+        print(f"cold: first run with an empty cache {first_cold:.2f} s (numba compiles the whole engine, every "
+              f"controller, once), import {imp:.2f} s")
         for c in ("pid", "fls-pid", "ftaqc"):
-            imp, first_cold = cold(c, cache)
             _, first_cached = cold(c, cache)
             rate, n = warm(c, repeat)
             print(f"{c:8s} warm {rate:12,.0f} steps/s ({floor / rate:4.1f}x the plant-only time) | "
-                  f"cold first run {first_cold:6.2f} s (compile, empty cache) | "
-                  f"first run with cache {first_cached:5.2f} s | import {imp:.2f} s")
-
+                  f"first run in a new process with the cache {first_cached:5.2f} s")
 
 if __name__ == "__main__":
     main()
