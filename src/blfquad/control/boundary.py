@@ -320,8 +320,15 @@ def boundary_step(t: float, z_abs: float, bp: np.ndarray, bs: np.ndarray) -> tup
     ``t_k + a dt_k < T_c`` fails): that case returns at once, inlined into the caller; everything else is
     :func:`boundary_update`.
     """
-    if bp[BP_KIND] == KIND_ADJUSTABLE and bs[BS_INTRANS] == 0.0 and t >= bp[BP_TC]:
+    kind = bp[BP_KIND]
+    if kind == KIND_ADJUSTABLE and bs[BS_INTRANS] == 0.0 and t >= bp[BP_TC]:
         return bp[BP_SCALE] * bs[BS_MUE], 0.0
+    if kind == KIND_CONSTANT:  # as boundary_eval, inlined
+        return bp[BP_SCALE] * (bp[BP_MU0] + bp[BP_MUE]), bp[BP_SCALE] * 0.0
+    if kind == KIND_EXPONENTIAL:
+        fin = bp[BP_EXPFINAL]
+        amp = (bp[BP_MU0] + bp[BP_MUE] - fin) * math.exp(-bp[BP_ALPHA] * t)
+        return bp[BP_SCALE] * (amp + fin), bp[BP_SCALE] * (-bp[BP_ALPHA] * amp)
     return boundary_update(t, z_abs, bp, bs)
 
 

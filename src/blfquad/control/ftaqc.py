@@ -47,7 +47,7 @@ from blfquad.control.common import (
     init_common_state,
     position_stage,
 )
-from blfquad.control.rbf import lattice, rbf_adapt_decay, rbf_basis_2d, rbf_output
+from blfquad.control.rbf import lattice, rbf_fused
 
 MAX_NODES = 32
 
@@ -180,28 +180,29 @@ def ftaqc_channel(
     eta = z2 / d2
     # RBF estimate of f_i + d_i (eqs. 14-15, 28), input X_i = (e_{i,1}, x_{i,2})
     n = int(cp[F_NRBF])
-    w = cs[G_W + i * MAX_NODES : G_W + i * MAX_NODES + n]
-    phi = cs[G_PHI : G_PHI + n]
     west = 0.0
-    if cp[F_RBF] != 0.0:
-        rbf_basis_2d(
+    if cp[F_RBF] != 0.0:  # basis, output and the eq. 32 update in one pass (weights before the update)
+        west = rbf_fused(
+            cp,
+            cs,
+            n,
             e1,
             x2,
-            cp[F_CENTRES : F_CENTRES + n],
+            F_CENTRES,
             cp[F_WIDTH],
             cp[F_RSTEP],
-            cp[F_RMULT : F_RMULT + n],
-            cp[F_RCONST : F_RCONST + n],
-            phi,
+            F_RMULT,
+            F_RCONST,
+            G_W + i * MAX_NODES,
+            eta,
+            cp[F_EW + i],
+            cp[F_GAMMA + i],
         )
-        west = rbf_output(w, phi)
     # step 7: intermediate law (eq. 31, corrected cross term)
     big_delta = k2 * e2 + cp[F_SIGN] * d2 * z1 / d1 + kd * eta + west + f_known - z2 * phi2d / phi2 - xi_dot
     # step 8: smoothed actual control (eqs. 37-38)
     u = smoothed_control(eta, cp[F_DELTA + i], big_delta, cp[F_KAPPA])
     # step 9: adaptation and compensation for the next sample
-    if cp[F_RBF] != 0.0:
-        rbf_adapt_decay(w, phi, eta, cp[F_EW + i], cp[F_GAMMA + i])
     if comp:
         a1 = cp[F_EK1 + i]
         cs[G_Q1 + i] = a1 * q1 + (1.0 - a1) / k1 * (q2 + xi - alpha)

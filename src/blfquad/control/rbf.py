@@ -110,3 +110,55 @@ def rbf_basis_2d(
         for _ in range(abs(m)):
             p *= f
         out[j] = base * p * const[j]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def rbf_fused(
+    cp: np.ndarray,
+    cs: np.ndarray,
+    n: int,
+    x0: float,
+    x1: float,
+    o_centres: int,
+    width: float,
+    step: float,
+    o_mult: int,
+    o_const: int,
+    o_w: int,
+    eta: float,
+    decay: float,
+    gamma: float,
+) -> float:
+    """The hot loop's RBF block for one channel, in one pass over the nodes: the basis of eq. 15 (as
+    :func:`rbf_basis_2d`), the output W^T phi with the weights before this sample's update (:func:`rbf_output`),
+    and the exact update of eq. 32 (:func:`rbf_adapt_decay`). Parameters (centres, lattice multiples,
+    exp(-A_j^2/B^2)) are read from ``cp`` and the weights from ``cs`` at the given offsets, without slicing;
+    the arithmetic is the same, operation for operation, as the three separate functions."""
+    inv = 1.0 / (width * width)
+    arg = step * (x0 + x1) * inv
+    gain = (1.0 - decay) * eta / gamma
+    west = 0.0
+    if step <= 0.0 or not abs(arg) < 40.0:
+        for j in range(n):
+            c = cp[o_centres + j]
+            d0 = x0 - c
+            d1 = x1 - c
+            ph = np.exp(-(d0 * d0 + d1 * d1) * 0.5 * inv)
+            wj = cs[o_w + j]
+            west += wj * ph
+            cs[o_w + j] = decay * wj + gain * ph
+        return west
+    base = np.exp(-(x0 * x0 + x1 * x1) * 0.5 * inv)
+    r = np.exp(arg)
+    rinv = 1.0 / r
+    for j in range(n):
+        m = int(cp[o_mult + j])
+        f = r if m > 0 else rinv
+        p = 1.0
+        for _ in range(abs(m)):
+            p *= f
+        ph = base * p * cp[o_const + j]
+        wj = cs[o_w + j]
+        west += wj * ph
+        cs[o_w + j] = decay * wj + gain * ph
+    return west
