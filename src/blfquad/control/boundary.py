@@ -317,19 +317,28 @@ def boundary_step(t: float, z_abs: float, bp: np.ndarray, bs: np.ndarray) -> tup
     """``(Phi, Phi_dot)`` at ``t``, then the adjustment law of eq. 8 (``bs`` updated in place).
 
     After ``T_c`` with no transition running, ``Phi = mu_e(m)`` and no adjustment is possible (Remark 3, and
-    ``t_k + a dt_k < T_c`` fails): that case returns at once, inlined into the caller; everything else is
-    :func:`boundary_update`.
+    ``t_k + a dt_k < T_c`` fails); that case and the constant and exponential kinds return at once, inlined
+    into the caller; everything else is :func:`boundary_update`.
     """
-    kind = bp[BP_KIND]
-    if kind == KIND_ADJUSTABLE and bs[BS_INTRANS] == 0.0 and t >= bp[BP_TC]:
-        return bp[BP_SCALE] * bs[BS_MUE], 0.0
+    return boundary_step_at(t, z_abs, bp, 0, bs, 0)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def boundary_step_at(t: float, z_abs: float, p: np.ndarray, o_bp: int, s: np.ndarray, o_bs: int) -> tuple[float, float]:
+    """:func:`boundary_step` with the parameters at ``p[o_bp:]`` and the state at ``s[o_bs:]`` (the hot loop keeps
+    every channel's boundary in one array and reads it in place; slices are made only for an adjustment)."""
+    kind = p[o_bp + BP_KIND]
+    scale = p[o_bp + BP_SCALE]
+    if kind == KIND_ADJUSTABLE and s[o_bs + BS_INTRANS] == 0.0 and t >= p[o_bp + BP_TC]:
+        return scale * s[o_bs + BS_MUE], 0.0
     if kind == KIND_CONSTANT:  # as boundary_eval, inlined
-        return bp[BP_SCALE] * (bp[BP_MU0] + bp[BP_MUE]), bp[BP_SCALE] * 0.0
+        return scale * (p[o_bp + BP_MU0] + p[o_bp + BP_MUE]), scale * 0.0
     if kind == KIND_EXPONENTIAL:
-        fin = bp[BP_EXPFINAL]
-        amp = (bp[BP_MU0] + bp[BP_MUE] - fin) * math.exp(-bp[BP_ALPHA] * t)
-        return bp[BP_SCALE] * (amp + fin), bp[BP_SCALE] * (-bp[BP_ALPHA] * amp)
-    return boundary_update(t, z_abs, bp, bs)
+        fin = p[o_bp + BP_EXPFINAL]
+        alpha = p[o_bp + BP_ALPHA]
+        amp = (p[o_bp + BP_MU0] + p[o_bp + BP_MUE] - fin) * math.exp(-alpha * t)
+        return scale * (amp + fin), scale * (-alpha * amp)
+    return boundary_update(t, z_abs, p[o_bp : o_bp + BP_SIZE], s[o_bs : o_bs + BS_SIZE])
 
 
 @numba.njit(cache=True, error_model="numpy")

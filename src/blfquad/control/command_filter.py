@@ -69,3 +69,21 @@ def filter_accel(alpha: float, fp: np.ndarray, fs: np.ndarray) -> float:
     """xi'' at the current sample from eq. 19 itself: -2 p wn xi' - wn^2 (xi - alpha)."""
     wn, p = fp[6], fp[7]
     return -2.0 * p * wn * fs[FS_XIDOT] - wn * wn * (fs[FS_XI] - alpha)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def filter_output_at(alpha: float, s: np.ndarray, o_fs: int) -> tuple[float, float]:
+    """:func:`filter_output` on the state at ``s[o_fs:]`` (read in place)."""
+    if s[o_fs + FS_INIT] == 0.0:
+        s[o_fs + FS_XI] = alpha
+        s[o_fs + FS_XIDOT] = 0.0
+        s[o_fs + FS_INIT] = 1.0
+    return s[o_fs + FS_XI], s[o_fs + FS_XIDOT]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def filter_advance_at(alpha: float, p: np.ndarray, o_fp: int, s: np.ndarray, o_fs: int) -> None:
+    """:func:`filter_advance` with the parameters at ``p[o_fp:]`` and the state at ``s[o_fs:]``."""
+    x0, x1 = s[o_fs + FS_XI], s[o_fs + FS_XIDOT]
+    s[o_fs + FS_XI] = p[o_fp] * x0 + p[o_fp + 1] * x1 + p[o_fp + 4] * alpha
+    s[o_fs + FS_XIDOT] = p[o_fp + 2] * x0 + p[o_fp + 3] * x1 + p[o_fp + 5] * alpha

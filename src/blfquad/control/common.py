@@ -21,10 +21,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from blfquad.control.boundary import BP_SIZE, BS_SIZE, boundary_init, boundary_step
-from blfquad.control.command_filter import FP_SIZE, FS_SIZE, filter_accel, filter_advance, filter_output
+from blfquad.control.boundary import BP_SIZE, BS_SIZE, boundary_init, boundary_step_at
+from blfquad.control.command_filter import FP_SIZE, FS_SIZE, filter_advance_at, filter_output_at
 from blfquad.control.extraction import extract_attitude
-from blfquad.control.quantizer import QS_SIZE, quantizer_init, quantizer_step
+from blfquad.control.quantizer import QS_OUT, QS_SIZE, quantizer_init, quantizer_step_at
 from blfquad.plant.mixing import inputs_to_forces
 from blfquad.plant.params import P_SIZE
 
@@ -82,9 +82,9 @@ def quantize(i: int, u: float, cp: np.ndarray, cs: np.ndarray) -> float:
     """Q(u) of eqs. 4-5 on quantizer slot i (0..5), counting transmissions; identity when disabled."""
     if cp[H_QON] == 0.0:
         return u
-    qs = cs[S_Q + i * QS_SIZE : S_Q + (i + 1) * QS_SIZE]
-    before = qs[1]
-    q = quantizer_step(u, cp[H_RHO], cp[H_UMIN], qs)
+    o = S_Q + i * QS_SIZE
+    before = cs[o + QS_OUT]
+    q = quantizer_step_at(u, cp[H_RHO], cp[H_UMIN], cs, o)
     if q != before:
         cs[S_TRANS] += 1.0
     return q
@@ -106,15 +106,14 @@ def attitude_reference(
 
     Also advances the two filters with the raw inputs for the next sample.
     """
-    fp = cp[H_ATTF : H_ATTF + FP_SIZE]
-    f_phi = cs[S_ATTF : S_ATTF + FS_SIZE]
-    f_th = cs[S_ATTF + FS_SIZE : S_ATTF + 2 * FS_SIZE]
-    p, pd = filter_output(phi_raw, fp, f_phi)
-    q, qd = filter_output(theta_raw, fp, f_th)
-    pdd = filter_accel(phi_raw, fp, f_phi)
-    qdd = filter_accel(theta_raw, fp, f_th)
-    filter_advance(phi_raw, fp, f_phi)
-    filter_advance(theta_raw, fp, f_th)
+    o_phi, o_th = S_ATTF, S_ATTF + FS_SIZE
+    p, pd = filter_output_at(phi_raw, cs, o_phi)
+    q, qd = filter_output_at(theta_raw, cs, o_th)
+    wn, zeta = cp[H_ATTF + 6], cp[H_ATTF + 7]  # filter_accel, in place
+    pdd = -2.0 * zeta * wn * cs[o_phi + 1] - wn * wn * (cs[o_phi] - phi_raw)
+    qdd = -2.0 * zeta * wn * cs[o_th + 1] - wn * wn * (cs[o_th] - theta_raw)
+    filter_advance_at(phi_raw, cp, H_ATTF, cs, o_phi)
+    filter_advance_at(theta_raw, cp, H_ATTF, cs, o_th)
     return p, q, pd, qd, pdd, qdd
 
 
@@ -164,11 +163,9 @@ def finish(u1: float, u2: float, u3: float, u4: float, cp: np.ndarray, cs: np.nd
 def monitor_constraints(t: float, e1: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """For a controller without barriers: run the Phi_{i,1} boundary on its own errors, so that constraint
     violations are measured against the boundary the proposed controller would have used (design.md)."""
-    bp = cp[H_BND1 : H_BND1 + BP_SIZE]
     for i in range(6):
         sc = cp[H_BSCALE + i]
-        bs = cs[S_BND1 + i * BS_SIZE : S_BND1 + (i + 1) * BS_SIZE]
-        phi, _ = boundary_step(t, abs(e1[i]) / sc, bp, bs)
+        phi, _ = boundary_step_at(t, abs(e1[i]) / sc, cp, H_BND1, cs, S_BND1 + i * BS_SIZE)
         out[OUT_Z1 + i] = e1[i]
         out[OUT_PHI1 + i] = sc * phi
         out[OUT_Z2 + i] = 0.0

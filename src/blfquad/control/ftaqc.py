@@ -27,8 +27,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from blfquad.control.boundary import BP_SIZE, BS_SIZE, boundary_step
-from blfquad.control.command_filter import FP_SIZE, FS_SIZE, filter_advance, filter_output, filter_params
+from blfquad.control.boundary import BS_SIZE, boundary_step_at
+from blfquad.control.command_filter import FP_SIZE, FS_SIZE, filter_advance_at, filter_output_at, filter_params
 from blfquad.control.common import (
     H_BND1,
     H_BND2,
@@ -156,22 +156,20 @@ def ftaqc_channel(
     e1 = x1 - xd
     z1 = e1 - q1
     sc1 = cp[H_BSCALE + i]
-    bs1 = cs[S_BND1 + i * BS_SIZE : S_BND1 + (i + 1) * BS_SIZE]
-    phi1, phi1d = boundary_step(t, abs(z1) / sc1, cp[H_BND1 : H_BND1 + BP_SIZE], bs1)
+    phi1, phi1d = boundary_step_at(t, abs(z1) / sc1, cp, H_BND1, cs, S_BND1 + i * BS_SIZE)
     phi1 *= sc1
     phi1d *= sc1
     # step 3: virtual control (eq. 24)
     alpha = -k1 * e1 + xd_dot + z1 * phi1d / phi1
     # step 4: command filter (eq. 19)
-    fp = cp[F_FP + i * FP_SIZE : F_FP + (i + 1) * FP_SIZE]
-    fs = cs[G_FS + i * FS_SIZE : G_FS + (i + 1) * FS_SIZE]
-    xi, xi_dot = filter_output(alpha, fp, fs)
+    o_fp = F_FP + i * FP_SIZE
+    o_fs = G_FS + i * FS_SIZE
+    xi, xi_dot = filter_output_at(alpha, cs, o_fs)
     # step 5: second error and its barrier
     e2 = x2 - xi
     z2 = e2 - q2
     sc2 = cp[H_BSCALE + 6 + i]
-    bs2 = cs[S_BND2 + i * BS_SIZE : S_BND2 + (i + 1) * BS_SIZE]
-    phi2, phi2d = boundary_step(t, abs(z2) / sc2, cp[H_BND2 : H_BND2 + BP_SIZE], bs2)
+    phi2, phi2d = boundary_step_at(t, abs(z2) / sc2, cp, H_BND2, cs, S_BND2 + i * BS_SIZE)
     phi2 *= sc2
     phi2d *= sc2
     d1 = max(phi1 * phi1 - z1 * z1, BARRIER_EPS * phi1 * phi1)
@@ -207,7 +205,7 @@ def ftaqc_channel(
         a1 = cp[F_EK1 + i]
         cs[G_Q1 + i] = a1 * q1 + (1.0 - a1) / k1 * (q2 + xi - alpha)
         cs[G_Q2 + i] = cp[F_EK2 + i] * q2
-    filter_advance(alpha, fp, fs)
+    filter_advance_at(alpha, cp, o_fp, cs, o_fs)
     out[OUT_Z1 + i] = z1
     out[OUT_Z2 + i] = z2
     out[OUT_PHI1 + i] = phi1

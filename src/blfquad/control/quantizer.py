@@ -153,14 +153,20 @@ def quantizer_step(u: float, rho: float, u_min: float, qs: np.ndarray) -> float:
     into the caller; samples within a relative 1e-12 of a band edge and every change of output go through the
     exact :func:`quantizer_update`.
     """
-    q = qs[QS_OUT]
-    if qs[QS_CODE] > 0.0 and (u > 0.0) == (q > 0.0) and 0.0 < rho < 1.0:
+    return quantizer_step_at(u, rho, u_min, qs, 0)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def quantizer_step_at(u: float, rho: float, u_min: float, s: np.ndarray, o: int) -> float:
+    """:func:`quantizer_step` on the state at ``s[o:]`` (read in place; sliced only when the output changes)."""
+    q = s[o + QS_OUT]
+    if s[o + QS_CODE] > 0.0 and (u > 0.0) == (q > 0.0) and 0.0 < rho < 1.0:
         a = abs(u)
         aq = abs(q)
         delta = (1.0 - rho) / (1.0 + rho)
         if aq / (1.0 + delta) * (1.0 + 1e-12) < a < aq / (1.0 - delta) * (1.0 - 1e-12):
             return q
-    return quantizer_update(u, rho, u_min, qs)
+    return quantizer_update(u, rho, u_min, s[o : o + QS_SIZE])
 
 
 @numba.njit(cache=True, error_model="numpy")
