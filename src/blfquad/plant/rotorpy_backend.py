@@ -60,7 +60,7 @@ from blfquad.scenarios.schema import Config, VehicleConfig, WindConfig
 from blfquad.simulation import engine as en
 from blfquad.simulation.build import initial_aux, initial_state, pack, plant_vector, vehicle
 from blfquad.simulation.result import Result
-from blfquad.simulation.runner import _version, resolve, resolved_config
+from blfquad.simulation.runner import _version, foreign_result, resolve, resolved_config
 
 VEHICLES = ("qdrone", "hummingbird", "crazyflie")
 GRAVITY = 9.81  # RotorPy's
@@ -509,19 +509,7 @@ def simulate_rotorpy_controller(
 
     summary, logarr, wall = _fly(su, p.dp, p.rp, control, log)
     label = name or type(rp_controller).__name__
-    conf = resolved_config(su.cfg, "pid", gains)
-    conf["controller"] = {"name": label, "rotorpy": True}
-    return Result(
-        scenario=cfg.scenario,
-        controller=label,
-        config=conf,
-        summary=summary,
-        log=logarr,
-        transmissions=0,
-        wall_time_s=wall,
-        version=_version(),
-        extra=_info(su),
-    )
+    return foreign_result(su.cfg, gains, label, {"rotorpy": True}, summary, logarr, wall, _info(su))
 
 
 def simulate_rotorpy_python(cfg: Config, ctrl: Any, log: bool = True) -> Result:
@@ -552,20 +540,7 @@ def simulate_rotorpy_python(cfg: Config, ctrl: Any, log: bool = True) -> Result:
         cm.monitor_constraints(t, e1, p.cp, p.cs, out)
 
     summary, logarr, wall = _fly(su, p.dp, p.rp, control, log)
-    name = type(ctrl).__name__
-    conf = resolved_config(su.cfg, "pid", gains)
-    conf["controller"] = {"name": name, "python": True}
-    return Result(
-        scenario=cfg.scenario,
-        controller=name,
-        config=conf,
-        summary=summary,
-        log=logarr,
-        transmissions=0,
-        wall_time_s=wall,
-        version=_version(),
-        extra=_info(su),
-    )
+    return foreign_result(su.cfg, gains, type(ctrl).__name__, {"python": True}, summary, logarr, wall, _info(su))
 
 
 def rotorpy_se3(scenario: str | Config, gains: Any = None, sets: list[str] | None = None) -> Any:

@@ -208,9 +208,23 @@ def _simulate_python(scenario, ctrl: PythonController, sets, seed, log: bool) ->
     wall = time.perf_counter() - t0
     if summary[en.R_STATUS] == en.STATUS_OK and summary[en.R_VIOL] > 0:
         summary[en.R_STATUS] = en.STATUS_VIOLATED
-    name = type(ctrl).__name__
+    return foreign_result(cfg, gains, type(ctrl).__name__, {"python": True}, summary, logarr, wall)
+
+
+def foreign_result(
+    cfg: Config,
+    gains,
+    name: str,
+    tag: dict,
+    summary: np.ndarray,
+    logarr: np.ndarray,
+    wall: float,
+    extra: dict | None = None,
+) -> Result:
+    """The Result of a flight whose controller is not a built-in one (a user's Python object, RotorPy's own
+    controller): the resolved config with the controller named ``name`` and described by ``tag``."""
     conf = resolved_config(cfg, "pid", gains)
-    conf["controller"] = {"name": name, "python": True}
+    conf["controller"] = {"name": name, **tag}
     return Result(
         scenario=cfg.scenario,
         controller=name,
@@ -220,4 +234,5 @@ def _simulate_python(scenario, ctrl: PythonController, sets, seed, log: bool) ->
         transmissions=0,
         wall_time_s=wall,
         version=_version(),
+        extra=extra or {},
     )
