@@ -70,7 +70,7 @@ def run(
     mat: Annotated[bool, typer.Option("--mat", help="also write trajectory.mat (MATLAB)")] = False,
 ) -> None:
     """Fly one scenario; write DIR/result.json and DIR/trajectory.csv; print a summary."""
-    from blfquad.simulation.runner import resolve, simulate
+    from blfquad.simulation.runner import check_log_size, resolve, simulate
 
     if seed is not None and seed < 0:
         fail(f"--seed: must be >= 0, got {seed}")
@@ -78,7 +78,8 @@ def run(
     if out_path.exists() and not out_path.is_dir():
         fail(f"--out {out_path}: exists and is not a folder")
     try:
-        resolve(scenario, controller, set_ or [], seed)  # validate before anything is created
+        cfg, _ = resolve(scenario, controller, set_ or [], seed)  # validate before anything is created
+        check_log_size(cfg)
     except ConfigError as exc:
         fail(str(exc))
     out_dir = check_out_dir(out_path)

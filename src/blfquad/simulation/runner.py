@@ -129,6 +129,8 @@ def simulate(
     if not isinstance(controller, str):
         return _simulate_python(scenario, controller, sets, seed, log)
     cfg, gains = resolve(scenario, controller, sets, seed)
+    if log:
+        check_log_size(cfg)
     if cfg.plant.backend == "rotorpy":
         return _rotorpy_backend().simulate_rotorpy(cfg, controller, gains, log)
     p = pack(cfg, controller, gains)
@@ -150,6 +152,21 @@ def simulate(
     )
 
 
+MAX_LOG_BYTES = 4 * 2**30
+
+
+def check_log_size(cfg: Config) -> None:
+    """A logged flight keeps one row per control sample in memory: refuse one that would need more than 4 GiB."""
+    n = int(round(cfg.duration_s / cfg.control_dt_s))
+    need = n * en.L_SIZE * 8
+    if need > MAX_LOG_BYTES:
+        raise ConfigError(
+            f"duration_s: a logged flight of {n:,} samples needs {need / 2**30:.1f} GiB of log (at most "
+            f"{MAX_LOG_BYTES / 2**30:.0f} GiB); shorten duration_s, raise control_dt_s, or fly it unlogged with "
+            "blfquad batch"
+        )
+
+
 def _rotorpy_backend():
     """The RotorPy backend module, or ConfigError with the install hint when the extra is missing."""
     try:
@@ -164,6 +181,8 @@ def _rotorpy_backend():
 def _simulate_python(scenario, ctrl: PythonController, sets, seed, log: bool) -> Result:
     """The slower path for a user's controller: the same plant, limits, metrics and divergence checks."""
     cfg, gains = resolve(scenario, "pid", sets, seed)
+    if log:
+        check_log_size(cfg)
     update = getattr(ctrl, "update", None) or getattr(ctrl, "step", None)
     if update is None or not hasattr(ctrl, "reset"):
         raise ConfigError("controller: a Python controller needs reset() and update(t, state, reference)")
