@@ -120,3 +120,12 @@ def test_any_toml_document_gives_a_run_or_exit_2(tmp_path_factory, text):
     res = CliRunner().invoke(app, ["run", str(path), "-c", "pid", "--out", str(d / "o")])
     assert res.exit_code in (0, 2), (text, res.output, res.exception)
     assert "Traceback" not in res.output
+
+
+def test_a_logged_flight_too_long_for_memory_is_refused_naming_duration():
+    from blfquad.simulation.runner import simulate
+
+    with pytest.raises(ConfigError, match=r"^duration_s: a logged flight of 40,000,000 samples"):
+        simulate("paper", "pid", sets=["duration_s=40000"])
+    res = CliRunner().invoke(app, ["run", "paper", "-c", "pid", "--set", "duration_s=40000"])
+    assert res.exit_code == 2 and "duration_s" in res.output and "Traceback" not in res.output
