@@ -262,7 +262,7 @@ def crosscheck(
     set_: Annotated[list[str] | None, typer.Option("--set", help="KEY=VALUE override of both runs, TOML value")] = None,
     seed: Annotated[int | None, typer.Option(help="random seed")] = None,
 ) -> None:
-    """Fly SCENARIO on the native plant and on RotorPy (needs blfquad[rotorpy]); print the metrics side by side;
+    """Fly SCENARIO on the native plant and on RotorPy (needs the rotorpy extra); print the metrics side by side;
     write DIR/native/ and DIR/rotorpy/ (result.json, trajectory.csv), DIR/crosscheck.json and DIR/crosscheck.png."""
     from blfquad.analysis.crosscheck import BACKENDS, check_inputs
     from blfquad.analysis.crosscheck import crosscheck as run_crosscheck
