@@ -146,7 +146,8 @@ def _model_of(ann: Any) -> type[BaseModel] | None:
     return None
 
 
-def _format_validation(exc: ValidationError, prefix: str = "") -> str:
+def format_validation(exc: ValidationError, prefix: str = "") -> str:
+    """One line from a pydantic error: the dotted key (after ``prefix``), the message and the value given."""
     err = exc.errors()[0]
     loc = ".".join(str(p) for p in err["loc"] if not str(p).startswith("function-"))
     key = prefix + loc if loc else prefix.rstrip(".") or "config"
@@ -154,7 +155,7 @@ def _format_validation(exc: ValidationError, prefix: str = "") -> str:
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]
     got = err.get("input")
-    shown = "" if isinstance(got, dict) or got is None else f" (got {got!r})"
+    shown = "" if isinstance(got, dict | BaseModel) or got is None else f" (got {got!r})"
     return f"{key}: {msg}{shown}"
 
 
@@ -182,7 +183,7 @@ def controller_gains(raw_controller: dict, name: str) -> BaseModel:
     except ValidationError as exc:
         loc = exc.errors()[0]["loc"]
         prefix = "controller." if loc and str(loc[0]) in flat else f"controller.{name}."
-        raise ConfigError(_format_validation(exc, prefix)) from None
+        raise ConfigError(format_validation(exc, prefix)) from None
 
 
 def build_config(scenario: str, sets: list[str] | None = None, seed: int | None = None) -> Config:
@@ -205,23 +206,11 @@ def build_config(scenario: str, sets: list[str] | None = None, seed: int | None 
     try:
         cfg = Config(**raw)
     except ValidationError as exc:
-        raise ConfigError(_format_validation(exc)) from None
+        raise ConfigError(format_validation(exc)) from None
     if cfg.initial.position is None or cfg.initial.euler is None:
-        from blfquad.scenarios.reference import REF_SIZE, pack_reference, reference
+        from blfquad.scenarios.reference import reference_at
 
-        r = cfg.reference
-        ref = [0.0] * REF_SIZE
-        import numpy as np
-
-        out = np.zeros(REF_SIZE)
-        reference(
-            0.0,
-            pack_reference(
-                r.kind, r.period_s, r.radius_m, r.height_amp_m, r.altitude_m, r.yaw_amp_rad, tuple(r.center_m)
-            ),
-            out,
-        )
-        ref = [float(v) for v in out]
+        ref = [float(v) for v in reference_at(cfg.reference)]
         if cfg.initial.position is None:
             cfg.initial.position = ref[0:3]
         if cfg.initial.euler is None:

@@ -84,3 +84,17 @@ def reference(t: float, rp: np.ndarray, out: np.ndarray) -> None:
         out[0], out[3], out[6] = cx + r * s, r * w * c, -r * w * w * s
         out[1], out[4], out[7] = cy + 0.5 * r * s2, r * w * c2, -2.0 * r * w * w * s2
         out[2] = z0
+
+
+def pack_reference_table(r) -> np.ndarray:
+    """:func:`pack_reference` of a ``[reference]`` table (scenarios/schema.py ReferenceConfig)."""
+    return pack_reference(
+        r.kind, r.period_s, r.radius_m, r.height_amp_m, r.altitude_m, r.yaw_amp_rad, tuple(r.center_m)
+    )
+
+
+def reference_at(r, t: float = 0.0) -> np.ndarray:
+    """The reference vector (``REF_SIZE``) of a ``[reference]`` table at time t."""
+    out = np.zeros(REF_SIZE)
+    reference(t, pack_reference_table(r), out)
+    return out

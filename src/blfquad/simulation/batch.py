@@ -73,6 +73,7 @@ from blfquad.scenarios.loader import (
     apply_overrides,
     build_config,
     controller_gains,
+    format_validation,
     load_scenario_dict,
     parse_value,
 )
@@ -555,7 +556,7 @@ class RunBuilder:
             prefix = "controller."
             g = type(self.base_gains).model_validate({**self._gains_dump, **gains}) if gains else self.base_gains
         except ValidationError as exc:
-            return _format_error(exc, prefix)
+            return format_validation(exc, prefix)
         if self._check_barrier:
             try:
                 check_initial_barrier(cfg, g)
@@ -566,29 +567,15 @@ class RunBuilder:
 
 def _start_on_reference(initial: BaseModel, update: dict, unset: list[str]) -> BaseModel:
     """The [initial] table with ``unset`` (position, euler) taken from the reference at t = 0."""
-    from blfquad.scenarios.reference import REF_SIZE, pack_reference, reference
+    from blfquad.scenarios.reference import reference_at
 
-    r = update["reference"]
-    out = np.zeros(REF_SIZE)
-    rp = pack_reference(r.kind, r.period_s, r.radius_m, r.height_amp_m, r.altitude_m, r.yaw_amp_rad, tuple(r.center_m))
-    reference(0.0, rp, out)
+    out = reference_at(update["reference"])
     d = initial.model_dump()
     if "position" in unset:
         d["position"] = [float(v) for v in out[0:3]]
     if "euler" in unset:
         d["euler"] = [0.0, 0.0, float(out[9])]
     return type(initial).model_validate(d)
-
-
-def _format_error(exc: ValidationError, prefix: str) -> str:
-    err = exc.errors()[0]
-    loc = ".".join(str(p) for p in err["loc"] if not str(p).startswith("function-"))
-    key = prefix + loc if loc else prefix.rstrip(".") or "config"
-    msg = err["msg"]
-    msg = msg[len("Value error, ") :] if msg.startswith("Value error, ") else msg
-    got = err.get("input")
-    shown = "" if isinstance(got, dict | BaseModel) or got is None else f" (got {got!r})"
-    return f"{key}: {msg}{shown}"
 
 
 _BUILDERS: dict[str, RunBuilder] = {}

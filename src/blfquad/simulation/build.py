@@ -12,7 +12,7 @@ from blfquad.control.command_filter import filter_params
 from blfquad.plant import sensing as sn
 from blfquad.plant.params import P_FAULT_EFF, P_FAULT_ROTOR, P_FAULT_T, P_SENS, P_SIZE, Vehicle
 from blfquad.scenarios.disturbance import pack_disturbance
-from blfquad.scenarios.reference import pack_reference
+from blfquad.scenarios.reference import pack_reference_table
 from blfquad.scenarios.schema import Config, VehicleConfig
 
 
@@ -141,7 +141,6 @@ def pack(cfg: Config, controller: str, gains) -> Packed:
     cp = spec.pack(header, gains, cfg)
     cs = spec.init(cp)
     d = cfg.disturbance
-    r = cfg.reference
     n_sub = int(round(cfg.control_dt_s / cfg.plant_dt_s))
     return Packed(
         cid=spec.cid,
@@ -151,9 +150,7 @@ def pack(cfg: Config, controller: str, gains) -> Packed:
         dp=pack_disturbance(
             d.kind, d.scale, tuple(d.step), d.step_time_s, tuple(d.gust), d.gust_time_s, d.gust_duration_s
         ),
-        rp=pack_reference(
-            r.kind, r.period_s, r.radius_m, r.height_amp_m, r.altitude_m, r.yaw_amp_rad, tuple(r.center_m)
-        ),
+        rp=pack_reference_table(cfg.reference),
         x0=initial_state(cfg),
         f0=initial_aux(cfg),
         n_ctrl=int(round(cfg.duration_s / cfg.control_dt_s)),

@@ -66,13 +66,10 @@ def check_initial_barrier(cfg: Config, gains) -> None:
     channels whose reference is known before the flight (x, y, z, psi). Raises ConfigError naming the key."""
     from blfquad.control.boundary import boundary_eval, boundary_init
     from blfquad.control.common import H_BND1, H_BND2, H_BSCALE
-    from blfquad.scenarios.reference import pack_reference
+    from blfquad.scenarios.reference import reference_at
     from blfquad.simulation.build import initial_state, pack_header
 
-    r = cfg.reference
-    rp = pack_reference(r.kind, r.period_s, r.radius_m, r.height_amp_m, r.altitude_m, r.yaw_amp_rad, tuple(r.center_m))
-    ref = np.empty(REF_SIZE)
-    reference(0.0, rp, ref)
+    ref = reference_at(cfg.reference)
     header = pack_header(cfg, gains.att_ref_wn, gains.att_ref_damping)
     bp1 = header[H_BND1 : H_BND1 + len(header[H_BND1:H_BND2])]
     bp2 = header[H_BND2:H_BSCALE]
