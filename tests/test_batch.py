@@ -183,7 +183,7 @@ def test_summary_statistics_are_numpys_on_runs_csv(reference) -> None:
         assert st["n"] == v.size
         assert st["mean"] == float(np.mean(v)) and st["std"] == float(np.std(v))
         assert st["median"] == float(np.median(v)) and st["p95"] == float(np.percentile(v, 95))
-        assert st["worst"] == float(np.min(v) if name == "min_margin" else np.max(v))
+        assert st["worst"] == float(np.min(v) if name in bt.LOWER_IS_WORSE else np.max(v))
     assert (out / "distributions.png").stat().st_size > 10_000
 
 

@@ -80,6 +80,16 @@ def summarize(csv_path: Path, total: int) -> dict[str, Any]:
     }
 
 
+COUNTS_AND_MARGINS = (
+    "violations",
+    "transmissions",
+    "rotor_saturated_samples",
+    "min_margin",
+    "violations_raw",
+    "min_margin_raw",
+)
+
+
 def write_figure(csv_path: Path, path: Path, title: str = "") -> Path:
     """Histograms of every metric (MVTE and RMSVTE per axis, violations, margin, transmissions, saturation)
     and the status counts."""
@@ -89,7 +99,7 @@ def write_figure(csv_path: Path, path: Path, title: str = "") -> Path:
     import matplotlib.pyplot as plt
 
     _, statuses, _, values = load_columns(csv_path)
-    fig, axes = plt.subplots(3, 6, figsize=(18, 8.5))
+    fig, axes = plt.subplots(4, 5, figsize=(16, 11))
     panels = list(METRICS)
     for ax, m in zip(axes.flat, panels, strict=False):
         v = values[m][np.isfinite(values[m])]
@@ -104,7 +114,7 @@ def write_figure(csv_path: Path, path: Path, title: str = "") -> Path:
             ax.text(0.5, 0.5, "no data", ha="center", va="center", transform=ax.transAxes)
         unit = (
             ""
-            if m in ("violations", "transmissions", "rotor_saturated_samples", "min_margin")
+            if m in COUNTS_AND_MARGINS
             else (" [m]" if m[0] in "xyz" else " [rad]")
         )
         ax.set_title(m + unit, fontsize=9)

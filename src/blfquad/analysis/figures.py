@@ -15,7 +15,7 @@ import numpy as np  # noqa: E402
 
 from blfquad.simulation.result import AXES, Result  # noqa: E402
 
-COLORS = {"ftaqc": "tab:red", "fls-pid": "tab:blue", "pid": "tab:green", "reference": "k"}
+COLORS = {"ftaqc": "tab:red", "ftaqc-lag": "tab:purple", "fls-pid": "tab:blue", "pid": "tab:green", "reference": "k"}
 UNITS = {"x": "m", "y": "m", "z": "m", "phi": "rad", "theta": "rad", "psi": "rad"}
 SYMBOL = {"x": "x", "y": "y", "z": "z", "phi": r"\phi", "theta": r"\theta", "psi": r"\psi"}
 

@@ -64,7 +64,8 @@ OUT_Z2 = 26  # z_{i,2} (baselines: 0)
 OUT_PHI1 = 32  # Phi_{i,1}
 OUT_PHI2 = 38  # Phi_{i,2} (baselines: inf)
 OUT_ATT = 44  # phi_d, theta_d, phi_d_dot, theta_d_dot as used by the attitude channels
-OUT_SIZE = 48
+OUT_XI = 48  # xi_i, the filtered virtual control that x_{i,2} tracks (the raw e_{i,2} = x_{i,2} - xi_i; baselines: 0)
+OUT_SIZE = 54
 
 
 def init_common_state(cp: np.ndarray, size: int) -> np.ndarray:

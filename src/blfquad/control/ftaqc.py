@@ -38,6 +38,7 @@ from blfquad.control.common import (
     H_SIZE,
     OUT_PHI1,
     OUT_PHI2,
+    OUT_XI,
     OUT_Z1,
     OUT_Z2,
     S_BND1,
@@ -73,7 +74,9 @@ F_EW = F_EK2 + 6  # 6 x exp(-chi gamma h): exact update of eq. 32
 F_RSTEP = F_EW + 6  # lattice step of the RBF centres (0: none), control/rbf.py rbf_basis_2d
 F_RMULT = F_RSTEP + 1  # MAX_NODES lattice multiples
 F_RCONST = F_RMULT + MAX_NODES  # MAX_NODES x exp(-A_j^2/B^2)
-CP_SIZE = F_RCONST + MAX_NODES
+F_WRATE = F_RCONST + MAX_NODES  # 6 x rate-loop bandwidth omega_i of ftaqc-lag's delta_i rule (0: eq. 37's delta_i)
+F_DMAX = F_WRATE + 6  # 6 caps of that delta_i (the residual of eq. 41)
+CP_SIZE = F_DMAX + 6
 
 # ---- state after the common header ------------------------------------------------------------------------
 G_FS = S_SIZE  # 6 command filter states
@@ -119,6 +122,8 @@ def pack_ftaqc(header: np.ndarray, g, cfg) -> np.ndarray:
     cp[F_RMULT : F_RMULT + len(mult)] = mult
     cent = np.asarray(g.rbf_centres, dtype=np.float64)
     cp[F_RCONST : F_RCONST + len(cent)] = np.exp(-cent * cent / (g.rbf_width * g.rbf_width))
+    cp[F_WRATE : F_WRATE + 6] = getattr(g, "rate_bandwidth", [0.0] * 6)  # ftaqc: eq. 37's constant delta_i
+    cp[F_DMAX : F_DMAX + 6] = getattr(g, "delta_max", [0.0] * 6)
     return cp
 
 
@@ -135,6 +140,14 @@ def smoothed_control(eta: float, delta_i: float, big_delta: float, kappa: float)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def sized_delta(big_delta: float, w: float, phi2: float, kappa: float, delta_max: float) -> float:
+    """ftaqc-lag's delta_i = min(Delta^2 / ((1 - kappa) w Phi_2^2), delta_max): eq. 37's slope at eta = 0 is then
+    du/dz_2 = w, a rate loop of bandwidth w [rad/s] whatever |Delta| (docs/actuator-lag.md); floored at 1e-12."""
+    d = big_delta * big_delta / ((1.0 - kappa) * w * phi2 * phi2)
+    return max(min(d, delta_max), 1e-12)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def ftaqc_channel(
     i: int,
     t: float,
@@ -146,8 +159,12 @@ def ftaqc_channel(
     cp: np.ndarray,
     cs: np.ndarray,
     out: np.ndarray,
+    e_extra: float = 0.0,
 ) -> float:
-    """One channel of the scheme (steps 1-9 of the module docstring); returns u_i before quantization."""
+    """One channel of the scheme (steps 1-9 of the module docstring); returns u_i before quantization.
+
+    ``e_extra`` (ftaqc: 0) is added to |z_{i,1}| where eq. 8 decides on an adjustment of Phi_{i,1}: ftaqc-lag
+    passes the offset of its start-up governor, so that the boundary never shrinks below the true error."""
     k1, k2, kd = cp[F_K1 + i], cp[F_K2 + i], cp[F_KD + i]
     comp = cp[F_COMP] != 0.0
     q1 = cs[G_Q1 + i]
@@ -156,7 +173,7 @@ def ftaqc_channel(
     e1 = x1 - xd
     z1 = e1 - q1
     sc1 = cp[H_BSCALE + i]
-    phi1, phi1d = boundary_step_at(t, abs(z1) / sc1, cp, H_BND1, cs, S_BND1 + i * BS_SIZE)
+    phi1, phi1d = boundary_step_at(t, (abs(z1) + e_extra) / sc1, cp, H_BND1, cs, S_BND1 + i * BS_SIZE)
     phi1 *= sc1
     phi1d *= sc1
     # step 3: virtual control (eq. 24)
@@ -198,8 +215,12 @@ def ftaqc_channel(
         )
     # step 7: intermediate law (eq. 31, corrected cross term)
     big_delta = k2 * e2 + cp[F_SIGN] * d2 * z1 / d1 + kd * eta + west + f_known - z2 * phi2d / phi2 - xi_dot
-    # step 8: smoothed actual control (eqs. 37-38)
-    u = smoothed_control(eta, cp[F_DELTA + i], big_delta, cp[F_KAPPA])
+    # step 8: smoothed actual control (eqs. 37-38); ftaqc-lag sizes delta_i from the loop gain it wants
+    delta_i = cp[F_DELTA + i]
+    w = cp[F_WRATE + i]
+    if w > 0.0:
+        delta_i = sized_delta(big_delta, w, phi2, cp[F_KAPPA], cp[F_DMAX + i])
+    u = smoothed_control(eta, delta_i, big_delta, cp[F_KAPPA])
     # step 9: adaptation and compensation for the next sample
     if comp:
         a1 = cp[F_EK1 + i]
@@ -208,6 +229,7 @@ def ftaqc_channel(
     filter_advance_at(alpha, cp, o_fp, cs, o_fs)
     out[OUT_Z1 + i] = z1
     out[OUT_Z2 + i] = z2
+    out[OUT_XI + i] = xi
     out[OUT_PHI1 + i] = phi1
     out[OUT_PHI2 + i] = phi2
     return u

@@ -56,7 +56,7 @@ from blfquad.scenarios.disturbance import KINDS as DISTURBANCE_KINDS
 from blfquad.scenarios.disturbance import disturbance
 from blfquad.scenarios.loader import ConfigError
 from blfquad.scenarios.reference import REF_SIZE, reference
-from blfquad.scenarios.schema import Config, VehicleConfig, WindConfig
+from blfquad.scenarios.schema import ASSUMED_KEYS, Config, NominalConfig, VehicleConfig, WindConfig
 from blfquad.simulation import engine as en
 from blfquad.simulation.build import initial_aux, initial_state, pack, plant_vector, vehicle
 from blfquad.simulation.result import Result
@@ -194,9 +194,13 @@ def rotorpy_setup(cfg: Config) -> RotorPySetup:
         raise ConfigError(f"plant: the RotorPy vehicle is invalid ({exc})") from None
     if ideal:
         veh = veh.model_copy(update={"motor_tau_s": 0.0})
-    nominal = veh
+    # the controller's model: the vehicle's equivalent, then the keys [nominal] sets; the rotor lag and sensing
+    # delay are what the controller assumes ([nominal], default 0), never the vehicle's own tau_m
+    nom = {k: v for k, v in veh.model_dump().items() if k not in ASSUMED_KEYS}
     if cfg.nominal is not None:
-        nominal = veh.model_copy(update={k: getattr(cfg.nominal, k) for k in cfg.nominal.model_fields_set})
+        nom.update({k: getattr(cfg.nominal, k) for k in cfg.nominal.model_fields_set})
+        nom.update({k: getattr(cfg.nominal, k) for k in ASSUMED_KEYS})
+    nominal = NominalConfig(**nom)
     cfg2 = cfg.model_copy(update={"nominal": nominal})
     return RotorPySetup(plant.rotorpy_vehicle, params, veh, cfg2, aero, ideal, gravity, notes)
 

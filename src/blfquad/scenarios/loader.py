@@ -16,7 +16,7 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from blfquad.scenarios.schema import GAINS, Config, VehicleConfig
+from blfquad.scenarios.schema import ASSUMED_KEYS, GAINS, Config, VehicleConfig
 
 
 class ConfigError(ValueError):
@@ -200,7 +200,7 @@ def build_config(scenario: str, sets: list[str] | None = None, seed: int | None 
     _check_keys({k: v for k, v in raw.items() if k != "controller"}, Config, "")
     if isinstance(raw.get("nominal"), dict) and isinstance(raw.get("plant", {}), dict):
         # a partial [nominal] table starts from the true vehicle, not from Table 1
-        vehicle_keys = set(VehicleConfig.model_fields)
+        vehicle_keys = set(VehicleConfig.model_fields) - set(ASSUMED_KEYS)  # the lag is assumed, not copied
         base = {k: v for k, v in raw.get("plant", {}).items() if k in vehicle_keys}
         raw["nominal"] = merge(base, raw["nominal"])
     try:

@@ -54,6 +54,19 @@ class VehicleConfig(Strict):
         return self
 
 
+class NominalConfig(VehicleConfig):
+    """The controller's model of the vehicle (``[nominal]``). Its mass, inertia and rotor keys start from
+    ``[plant]`` when left out; ``motor_tau_s`` and ``sensing_delay_s`` are what the controller *assumes* about
+    its rotors and its sensing, never copied from the plant (a plant whose lag differs is a model mismatch)."""
+
+    motor_tau_s: NonNeg = Field(0.0, description="s, the rotor lag the controller assumes (ftaqc-lag)")
+    sensing_delay_s: NonNeg = Field(0.0, description="s, the position sensing delay the controller assumes (ftaqc-lag)")
+
+
+# the keys of [nominal] that are assumptions of the controller, not copies of the true vehicle
+ASSUMED_KEYS = ("motor_tau_s", "sensing_delay_s")
+
+
 class PlantConfig(VehicleConfig):
     """The true vehicle flown (``[plant]``), its backend and its faults."""
 
@@ -197,7 +210,7 @@ class Config(Strict):
     control_dt_s: PosFloat = Field(0.001, description="s, controller sample time")
     seed: Annotated[int, Field(ge=0, le=2**32 - 1)] = 0
     plant: PlantConfig = PlantConfig()
-    nominal: VehicleConfig | None = Field(None, description="the controller's vehicle model (default: plant)")
+    nominal: NominalConfig | None = Field(None, description="the controller's vehicle model (default: plant)")
     reference: ReferenceConfig = ReferenceConfig()
     disturbance: DisturbanceConfig = DisturbanceConfig()
     initial: InitialConfig = InitialConfig()
@@ -306,3 +319,34 @@ class Se3Gains(Strict):
 
 
 GAINS["se3"] = Se3Gains
+
+
+def assumed_lag(cfg: Config) -> float:
+    """The rotor lag the controller assumes: ``nominal.motor_tau_s`` (0 without a [nominal] table)."""
+    return cfg.nominal.motor_tau_s if cfg.nominal is not None else 0.0
+
+
+def assumed_delay(cfg: Config) -> float:
+    """The position sensing delay the controller assumes: ``nominal.sensing_delay_s`` (0 without [nominal])."""
+    return cfg.nominal.sensing_delay_s if cfg.nominal is not None else 0.0
+
+
+class FtaqcLagGains(FtaqcGains):
+    """``ftaqc-lag`` (control/ftaqc_lag.py): ftaqc's gains, then the actuator step, the predictor, the smoothing
+    rule and the Phi_{i,2} factors (docs/actuator-lag.md). The assumed lag and delay are in ``[nominal]``."""
+
+    k3: PosFloat = Field(25.0, description="1/s, k_3 of the actuator step (z_3' = -k_3 z_3)")
+    actuator_filter_wn: PosFloat = Field(150.0, description="rad/s, the actuator step's command filter (eq. 19 form)")
+    actuator_filter_damping: PosFloat = Field(0.8, description="its damping")
+    actuator_compensation: bool = Field(True, description="q_2' = -k_2 q_2 + (xi_3 - v) (eq. 25 pattern)")
+    actuator_saturation_model: bool = Field(True, description="clip the actuator model to the nominal rotor limits")
+    predictor: bool = Field(True, description="carry the measurement over nominal.sensing_delay_s")
+    rate_bandwidth: Annotated[list[NonNeg], Field(min_length=6, max_length=6)] = Field(
+        [0.0] * 6, description="rad/s, omega_i: delta_i = Delta^2/((1-kappa) omega_i Phi_2^2) (0: eq. 37's delta_i)"
+    )
+    delta_max: PosVec6 = Field([10.0] * 6, description="caps on that delta_i (the residual of the Lyapunov bound)")
+    phi2_scale: PosVec6 = Field([1.0] * 6, description="factors on Phi_{i,2} (times boundary2.scale)")
+    governor_s: NonNeg = Field(0.0, description="s, start-up governor duration T_g (0: none)")
+
+
+GAINS["ftaqc-lag"] = FtaqcLagGains

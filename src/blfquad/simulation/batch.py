@@ -77,10 +77,10 @@ from blfquad.scenarios.loader import (
     load_scenario_dict,
     parse_value,
 )
-from blfquad.scenarios.schema import GAINS, Config, VehicleConfig
+from blfquad.scenarios.schema import ASSUMED_KEYS, GAINS, Config, NominalConfig, VehicleConfig
 from blfquad.simulation import engine as en
 from blfquad.simulation.result import AXES, STATUS_NAMES, WHY_NAMES, atomic_write
-from blfquad.simulation.runner import check_initial_barrier
+from blfquad.simulation.runner import BARRIER_CONTROLLERS, check_initial_barrier
 
 DEFAULT_CHUNK = 256  # runs per compiled call / per Dask task: 10^6 runs -> 3,907 tasks
 TOP_KEYS = ("duration_s", "plant_dt_s", "control_dt_s")  # top-level keys that may be varied
@@ -89,8 +89,10 @@ METRICS = tuple(f"{a}_{m}" for a in AXES for m in ("mvte", "rmsvte")) + (
     "min_margin",
     "transmissions",
     "rotor_saturated_samples",
+    "violations_raw",
+    "min_margin_raw",
 )
-LOWER_IS_WORSE = {"min_margin"}  # "worst" is the minimum for these, the maximum for the others
+LOWER_IS_WORSE = {"min_margin", "min_margin_raw"}  # "worst" is the minimum for these, the maximum for the others
 HEAD_COLUMNS = ("run", "seed")
 TAIL_COLUMNS = ("status", "status_time_s", "status_detail", "samples", *METRICS)
 SPEC_FIELDS = ("scenario", "scenario_sha256", "controller", "sets", "vary", "seed", "runs")
@@ -411,13 +413,14 @@ class RunBuilder:
         if base_cfg.nominal is None:  # the controller's model is the true vehicle: that is what a nominal key varies
             plant = self._dumps["plant"]
             self._dumps["nominal"] = {k: v for k, v in plant.items() if k in VehicleConfig.model_fields}
+            self._dumps["nominal"].update({k: 0.0 for k in ASSUMED_KEYS})  # assumed, not the true lag
         self._gains_dump = self.base_gains.model_dump()
         raw_initial = spec.raw.get("initial")
         self._initial_unset = [k for k in ("position", "euler") if k not in (raw_initial or {})]
         # ftaqc refuses a start outside its initial barriers (as blfquad run does): checked per run only when a
         # varied key can move the start, the reference, the barriers or the gains; the base config once here
         self._check_barrier = False
-        if spec.controller == "ftaqc":
+        if spec.controller in BARRIER_CONTROLLERS:
             check_initial_barrier(base_cfg, self.base_gains)
             self._check_barrier = any(
                 t.where in ("top", "gains") or t.section in ("initial", "reference", "boundary", "boundary2")
@@ -541,11 +544,11 @@ class RunBuilder:
                 # as build_config: a [nominal] table starts from the true vehicle, then its own keys
                 prefix = "nominal."
                 plant = update.get("plant", self.base_cfg.plant).model_dump()
-                vkeys = VehicleConfig.model_fields
+                vkeys = set(VehicleConfig.model_fields) - set(ASSUMED_KEYS)  # the lag is assumed, not copied
                 nom = {k: v for k, v in plant.items() if k in vkeys}
                 nom.update(self.raw_nominal or {})
                 nom.update(sections.get("nominal", {}))
-                update["nominal"] = VehicleConfig.model_validate(nom)
+                update["nominal"] = NominalConfig.model_validate(nom)
             unset = [k for k in self._initial_unset if k not in sections.get("initial", {})]
             if "reference" in update and unset:
                 # as build_config: an initial position / attitude left out starts on the (varied) reference
@@ -857,6 +860,8 @@ def chunk_rows(chunk: Chunk) -> list[list[str]]:
             str(int(chunk.cs[k, cm.S_TRANS])),
             str(int(r[en.R_SAT])),
         ]
+        raw = float(r[en.R_MIN_MARGIN_RAW])
+        metrics += [str(int(r[en.R_VIOL_RAW])), _fmt_float(raw) if math.isfinite(raw) else ""]
         rows.append(row + [STATUS_NAMES[status], when, detail, str(samples)] + metrics)
     return rows
 

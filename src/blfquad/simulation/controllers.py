@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from blfquad.control import ftaqc, pid, se3
+from blfquad.control import ftaqc, ftaqc_lag, pid, se3
 
 
 @dataclass(frozen=True)
@@ -37,6 +37,14 @@ REGISTRY: dict[str, ControllerSpec] = {
         lambda h, g, cfg: pid.pack_fls_pid(h, g),
         pid.init_pid,
         "fuzzy self-tuning PID, the paper's FLS-PID baseline (ref. [30], documented stand-in)",
+    ),
+    "ftaqc-lag": ControllerSpec(
+        "ftaqc-lag",
+        4,
+        ftaqc_lag.pack_ftaqc_lag,
+        ftaqc_lag.init_ftaqc_lag,
+        "ftaqc with the rotor lag and the sensing delay in the design: an actuator step, a predictor "
+        "(docs/actuator-lag.md)",
     ),
     "pid": ControllerSpec("pid", 0, _pack_pid, pid.init_pid, "cascaded PID baseline (position -> attitude)"),
     "se3": ControllerSpec(

@@ -15,8 +15,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from blfquad.control.common import OUT_ATT, OUT_F, OUT_PHI1, OUT_PHI2, OUT_SIZE, OUT_Z1, OUT_Z2
+from blfquad.control.common import OUT_ATT, OUT_F, OUT_PHI1, OUT_PHI2, OUT_SIZE, OUT_XI, OUT_Z1, OUT_Z2
 from blfquad.control.ftaqc import ftaqc_step
+from blfquad.control.ftaqc_lag import ftaqc_lag_step
 from blfquad.control.pid import fls_pid_step, pid_step
 from blfquad.control.se3 import se3_step
 from blfquad.plant.dynamics import N_STATE, rk4_step
@@ -25,7 +26,7 @@ from blfquad.plant.params import P_FMAX, P_FMIN, P_MOTOR_TAU, P_SENS
 from blfquad.plant.sensing import SP_SIZE, measure, seed_sensor
 from blfquad.scenarios.reference import REF_SIZE, reference
 
-CONTROLLER_IDS = {"pid": 0, "ftaqc": 1, "fls-pid": 2, "se3": 3}
+CONTROLLER_IDS = {"pid": 0, "ftaqc": 1, "fls-pid": 2, "se3": 3, "ftaqc-lag": 4}
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
@@ -59,7 +60,9 @@ R_MAXE = 9  # 6 max |e|
 R_SSE = 15  # 6 sums of e^2
 R_SAT_K = 21  # first sample with a rotor command clipped (or -1)
 R_SAT_ROTOR = 22  # which rotor (0..3) was clipped first (or -1)
-R_SIZE = 23
+R_MIN_MARGIN_RAW = 23  # min (Phi - |e|)/Phi over the raw errors of the true state: e_{i,1}, x_{i,2} - xi_i
+R_VIOL_RAW = 24  # samples where a raw error is outside its barrier
+R_SIZE = 25
 
 
 @njit(cache=True, error_model="numpy")
@@ -75,6 +78,8 @@ def controller_step(
         fls_pid_step(t, meas, ref, cp, cs, out)
     elif cid == 3:
         se3_step(t, meas, ref, cp, cs, out)
+    elif cid == 4:
+        ftaqc_lag_step(t, meas, ref, cp, cs, out)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -154,23 +159,38 @@ def record_sample(
                     res[R_SAT_ROTOR] = j
     tracking_errors(x, ref, out, e)
     viol = False
+    viol_raw = False
     for i in range(6):
         ae = abs(e[i])
         if ae > res[R_MAXE + i]:
             res[R_MAXE + i] = ae
         res[R_SSE + i] += e[i] * e[i]
-        for z, phi in ((out[OUT_Z1 + i], out[OUT_PHI1 + i]), (out[OUT_Z2 + i], out[OUT_PHI2 + i])):
+        # the compensated errors z the controller sees, then the raw errors of the true state (a compensation
+        # signal q can keep z = e - q inside Phi while e leaves it: the constraints are on the states)
+        e2_raw = x[6 + i] - out[OUT_XI + i]
+        for z, phi, raw in (
+            (out[OUT_Z1 + i], out[OUT_PHI1 + i], False),
+            (out[OUT_Z2 + i], out[OUT_PHI2 + i], False),
+            (e[i], out[OUT_PHI1 + i], True),
+            (e2_raw, out[OUT_PHI2 + i], True),
+        ):
             if np.isfinite(phi):
                 margin = (phi - abs(z)) / phi
-                if margin < res[R_MIN_MARGIN]:
-                    res[R_MIN_MARGIN] = margin
-                if not abs(z) < phi and not viol:
-                    viol = True
-                    if res[R_FIRST_VIOL_K] < 0.0:
-                        res[R_FIRST_VIOL_K] = k
-                        res[R_VIOL_CH] = i
+                slot = R_MIN_MARGIN_RAW if raw else R_MIN_MARGIN
+                if margin < res[slot]:
+                    res[slot] = margin
+                if not abs(z) < phi:
+                    if raw:
+                        viol_raw = True
+                    if not viol:
+                        viol = True
+                        if res[R_FIRST_VIOL_K] < 0.0:
+                            res[R_FIRST_VIOL_K] = k
+                            res[R_VIOL_CH] = i
     if viol:
         res[R_VIOL] += 1.0
+    if viol_raw:
+        res[R_VIOL_RAW] += 1.0
     if do_log:
         row[L_T] = t
         for j in range(N_STATE):
@@ -248,6 +268,7 @@ def new_summary() -> np.ndarray:
     res[R_FIRST_VIOL_K] = -1.0
     res[R_VIOL_CH] = -1.0
     res[R_MIN_MARGIN] = np.inf
+    res[R_MIN_MARGIN_RAW] = np.inf
     res[R_SAT_K] = -1.0
     res[R_SAT_ROTOR] = -1.0
     return res

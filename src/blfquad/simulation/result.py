@@ -48,6 +48,7 @@ def log_columns() -> list[tuple[str, str]]:
         out[cm.OUT_Z2 + i] = (f"z2_{AXES[i]}", z2units[i])
         out[cm.OUT_PHI1 + i] = (f"Phi1_{AXES[i]}", zunits[i])
         out[cm.OUT_PHI2 + i] = (f"Phi2_{AXES[i]}", z2units[i])
+        out[cm.OUT_XI + i] = (f"xi_{AXES[i]}", z2units[i])
     out[cm.OUT_ATT : cm.OUT_ATT + 4] = [
         ("phi_d", "rad"),
         ("theta_d", "rad"),
@@ -137,9 +138,12 @@ class Result:
     def constraints(self) -> dict[str, Any]:
         first = self.summary[en.R_FIRST_VIOL_K]
         margin = float(self.summary[en.R_MIN_MARGIN])
+        raw = float(self.summary[en.R_MIN_MARGIN_RAW])
         return {
             "violations": int(self.summary[en.R_VIOL]),
+            "violations_raw": int(self.summary[en.R_VIOL_RAW]),
             "min_margin": margin if np.isfinite(margin) else None,
+            "min_margin_raw": raw if np.isfinite(raw) else None,
             "first_violation_time_s": None if first < 0 else round(float(first) * self.control_dt_s, 9),
             "first_violation_channel": None if first < 0 else AXES[int(self.summary[en.R_VIOL_CH])],
         }

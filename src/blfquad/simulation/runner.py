@@ -55,9 +55,12 @@ def resolve(
     else:
         cfg = build_config(scenario, sets, seed)
     gains = controller_gains(cfg.controller, controller)
-    if controller == "ftaqc":
+    if controller in BARRIER_CONTROLLERS:
         check_initial_barrier(cfg, gains)
     return cfg, gains
+
+
+BARRIER_CONTROLLERS = ("ftaqc", "ftaqc-lag")  # controllers whose laws are undefined outside their barriers
 
 
 def check_initial_barrier(cfg: Config, gains) -> None:
@@ -83,7 +86,8 @@ def check_initial_barrier(cfg: Config, gains) -> None:
     for i, (axis, ix, iv, ir, ird, unit) in names.items():
         phi1, phi1d, _ = boundary_eval(0.0, bp1, boundary_init(bp1))
         phi2, _, _ = boundary_eval(0.0, bp2, boundary_init(bp2))
-        sc1, sc2 = header[H_BSCALE + i], header[H_BSCALE + 6 + i]
+        sc1 = header[H_BSCALE + i]
+        sc2 = header[H_BSCALE + 6 + i] * getattr(gains, "phi2_scale", [1.0] * 6)[i]
         phi1, phi1d, phi2 = sc1 * phi1, sc1 * phi1d, sc2 * phi2
         e1 = x0[ix] - ref[ir]
         key = "initial.euler" if axis == "psi" else "initial.position"
@@ -92,6 +96,8 @@ def check_initial_barrier(cfg: Config, gains) -> None:
                 f"{key}: the initial {axis} error {e1:+.4g} {unit} must be inside the initial barrier "
                 f"Phi_{{{i + 1},1}}(0) = {phi1:.4g} {unit} (ftaqc; eq. 22 is undefined outside)"
             )
+        if getattr(gains, "governor_s", 0.0) > 0.0 and i < 3:
+            continue  # ftaqc-lag's start-up governor starts the position channels' z at zero
         alpha0 = -gains.k1[i] * e1 + ref[ird] + e1 * phi1d / phi1
         z2 = x0[iv] - alpha0
         key = "initial.euler_rates" if axis == "psi" else "initial.velocity"

@@ -1,0 +1,291 @@
+"""``ftaqc-lag``: the proposed scheme with the actuator and the sensing delay inside the design.
+
+The paper's scheme (control/ftaqc.py) assumes that the rotors deliver the quantized input at once and that the
+state is measured without delay. Real rotors are a first-order lag of 12-72 ms and motion capture is late by
+10-30 ms; docs/actuator-lag.md shows why eq. 37's high effective gain then breaks the barrier, and derives each
+addition below. Everything of ``ftaqc`` is kept and reused (its channel function, boundaries, RBF, filters,
+compensation, quantizer and eqs. 49-51); ``ftaqc-lag`` adds:
+
+1. **A third backstepping step on the actuator** (thrust U_1 and the attitude inputs u_4..u_6). The output v of
+   eq. 37 (or of eq. 51 for the thrust) passes through a command filter of the eq. 19 form, (xi_3, xi_3-dot). An
+   internal first-order model of the delivered input, ``tau_n a' = Q(u) - a`` with the assumed lag ``tau_n``
+   (``nominal.motor_tau_s``), gives the error ``z_3 = a - xi_3``, and the lead law
+
+       u = a + tau_n (xi_3-dot - k_3 z_3)
+
+   makes ``z_3' = -k_3 z_3`` for the model. The model is driven by what is transmitted (after the quantizer and
+   the thrust clamp) and, optionally, clipped to the nominal rotor limits, so that it stays the delivered input.
+2. **Compensation in the eq. 25 pattern** for the new filter: ``q_2' = -k_2 q_2 + (xi_3 - v)`` on the attitude
+   channels, so that the filter's lag does not enter z_2 (the constraint monitor checks the raw e_2 as well).
+3. **A predictor for the known sensing delay** D (``nominal.sensing_delay_s``) on the position channels: the
+   measured position and velocity are carried forward over D with the accelerations the vehicle was commanded
+   (the delivered-thrust model along the measured body axis, minus gravity) during the last D seconds.
+4. **delta_i sized from the loop gain**: ``delta_i = min(Delta_i^2 / ((1 - kappa) omega_i Phi_{i,2}^2),
+   delta_max)`` makes eq. 37's slope at eta = 0 a rate loop of bandwidth omega_i (``rate_bandwidth``), where
+   eq. 37 with a constant delta_i has Delta^2 / ((1 - kappa) delta Phi^2), thousands of 1/s in a transient and
+   almost nothing when |Delta| is small (the persistent yaw error). The Lyapunov residual is delta_max.
+5. **Phi_{i,2} sized for the lag**: per-channel factors ``phi2_scale`` on Phi_{i,2} (docs/actuator-lag.md gives
+   the rule and its figures).
+6. **A start-up governor** (``governor_s`` = T_g > 0): the position channels track x_d(t) + o(t), where the
+   quintic o(t) starts at the vehicle's offset from the reference (position, velocity, acceleration) and is zero
+   with its first two derivatives from T_g on, so the errors start at zero and the velocity barrier is feasible
+   from rest behind a moving reference. Eq. 8 adjusts Phi_{i,1} on |z_{i,1}| + |o_i|, so that the boundary
+   stays above the error from the true reference, which the constraint monitor checks.
+
+With ``tau_n = 0`` item 1 is the identity (u = v), with D = 0 item 3 is, and with T_g = 0 item 6 is; with all
+of them off, ``eps = 0`` and unit scales, ``ftaqc-lag`` is ``ftaqc`` exactly (a test checks it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from blfquad.control import ftaqc as ft
+from blfquad.control.command_filter import FP_SIZE, FS_SIZE, filter_advance_at, filter_output_at, filter_params
+from blfquad.control.common import (
+    H_BSCALE,
+    H_DT,
+    H_G,
+    H_U1MAX,
+    H_U1MIN,
+    H_VEH,
+    OUT_U,
+    attitude_stage,
+    init_common_state,
+    position_stage,
+)
+from blfquad.plant.mixing import forces_to_inputs, inputs_to_forces
+from blfquad.plant.params import P_FMAX, P_FMIN, P_SIZE
+
+MAX_DELAY_STEPS = 200  # predictor ring length (control steps)
+
+# ---- parameters after ftaqc's ------------------------------------------------------------------------------
+A_TAUN = ft.CP_SIZE  # assumed rotor lag tau_n [s] (0: no actuator step)
+A_EA = A_TAUN + 1  # exp(-h / tau_n): exact update of the actuator model over a step
+A_K3 = A_EA + 1  # k_3 [1/s]
+A_Q2C = A_K3 + 1  # 1: compensate the actuator filter in q_2 (eq. 25 pattern)
+A_SATM = A_Q2C + 1  # 1: clip the actuator model to the nominal rotor limits
+A_ND = A_SATM + 1  # predictor horizon in control steps (0: none)
+A_TG = A_ND + 1  # start-up governor duration T_g [s] (0: none)
+A_FP = A_TG + 1  # 4 actuator command filters (U_1, u_4, u_5, u_6), FP_SIZE each
+A_SIZE = A_FP + 4 * FP_SIZE
+
+# ---- state after ftaqc's -----------------------------------------------------------------------------------
+B_A = ft.CS_SIZE  # 4 actuator models a (U_1, U_2, U_3, U_4 as delivered)
+B_FS = B_A + 4  # 4 actuator filter states
+B_INIT = B_FS + 4 * FS_SIZE  # 0 until the first sample
+B_RING = B_INIT + 1  # MAX_DELAY_STEPS x 3 commanded accelerations
+B_HEAD = B_RING + 3 * MAX_DELAY_STEPS  # next ring slot
+B_U = B_HEAD + 1  # scratch: 4 inputs
+B_F = B_U + 4  # scratch: 4 forces
+B_PM = B_F + 4  # scratch: the predicted measurement (12)
+B_GOV = B_PM + 12  # 3 x 6 coefficients of the governor's offset polynomial o_j(s), s = t / T_g
+BS_SIZE = B_GOV + 18
+
+
+def pack_ftaqc_lag(header: np.ndarray, g, cfg) -> np.ndarray:
+    """Parameter vector of ``ftaqc-lag``: ftaqc's, then the actuator step and the predictor."""
+    from blfquad.scenarios.schema import assumed_delay, assumed_lag
+
+    h = header[H_DT]
+    scaled = header.copy()
+    scaled[H_BSCALE + 6 : H_BSCALE + 12] *= np.asarray(g.phi2_scale)
+    cp = np.zeros(A_SIZE)
+    cp[: ft.CP_SIZE] = ft.pack_ftaqc(scaled, g, cfg)
+    tau_n = assumed_lag(cfg)
+    cp[A_TAUN] = tau_n
+    cp[A_EA] = np.exp(-h / tau_n) if tau_n > 0.0 else 0.0
+    cp[A_K3] = g.k3
+    cp[A_Q2C] = 1.0 if g.actuator_compensation else 0.0
+    cp[A_SATM] = 1.0 if g.actuator_saturation_model else 0.0
+    cp[A_ND] = delay_steps(assumed_delay(cfg), h) if g.predictor else 0
+    cp[A_TG] = g.governor_s
+    for k in range(4):
+        cp[A_FP + k * FP_SIZE : A_FP + (k + 1) * FP_SIZE] = filter_params(
+            g.actuator_filter_wn, g.actuator_filter_damping, h
+        )
+    return cp
+
+
+def delay_steps(delay_s: float, h: float) -> int:
+    """The predictor horizon in whole control steps; ConfigError past the ring."""
+    from blfquad.scenarios.loader import ConfigError
+
+    n = int(round(delay_s / h))
+    if n > MAX_DELAY_STEPS:
+        raise ConfigError(
+            f"nominal.sensing_delay_s: at most {MAX_DELAY_STEPS} control steps ({MAX_DELAY_STEPS * h:g} s), "
+            f"got {delay_s}"
+        )
+    return n
+
+
+def init_ftaqc_lag(cp: np.ndarray) -> np.ndarray:
+    """Fresh state: ftaqc's, then the actuator models (set at the first sample) and an empty predictor ring."""
+    return init_common_state(cp, BS_SIZE)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def predict(meas: np.ndarray, pm: np.ndarray, cp: np.ndarray, cs: np.ndarray) -> None:
+    """Item 3: position and velocity carried over the assumed delay with the commanded accelerations of the
+    last n_D samples (oldest first, trapezoidal in position); pm gets the predicted measurement."""
+    for j in range(12):
+        pm[j] = meas[j]
+    n = int(cp[A_ND])
+    if n == 0:
+        return
+    head = int(cs[B_HEAD])
+    h = cp[H_DT]
+    for m in range(n, 0, -1):  # sample k - m, m = n (oldest) .. 1
+        slot = (head - m) % MAX_DELAY_STEPS
+        for j in range(3):
+            a = cs[B_RING + 3 * slot + j]
+            pm[j] += h * (pm[6 + j] + 0.5 * h * a)
+            pm[6 + j] += h * a
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def push_acceleration(meas: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
+    """Store this sample's commanded acceleration for the predictor: the delivered-thrust model along the
+    measured body z axis (eq. 1's translational rows), minus gravity."""
+    if cp[A_ND] == 0.0:
+        return
+    u1 = cs[B_A] if cp[A_TAUN] != 0.0 else out[OUT_U]
+    bx, by, bz = body_z(meas)
+    head = int(cs[B_HEAD])
+    o = B_RING + 3 * head
+    cs[o] = u1 * bx
+    cs[o + 1] = u1 * by
+    cs[o + 2] = u1 * bz - cp[H_G]
+    cs[B_HEAD] = (head + 1) % MAX_DELAY_STEPS
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def actuator_lead(k: int, v: float, cp: np.ndarray, cs: np.ndarray) -> tuple[float, float]:
+    """Item 1 on input k (0: U_1, 1..3: u_4..u_6): (u, xi_3 - v). Advances the actuator filter."""
+    if cp[A_TAUN] == 0.0:
+        return v, 0.0
+    o_fs = B_FS + k * FS_SIZE
+    xi3, xi3_dot = filter_output_at(v, cs, o_fs)
+    z3 = cs[B_A + k] - xi3
+    u = cs[B_A + k] + cp[A_TAUN] * (xi3_dot - cp[A_K3] * z3)
+    filter_advance_at(v, cp, A_FP + k * FP_SIZE, cs, o_fs)
+    return u, xi3 - v
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def update_actuator_model(cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
+    """Advance the models a of the delivered inputs one step towards what was transmitted (out[OUT_U:], after the
+    quantizer and the thrust clamp), optionally clipped rotor by rotor to the nominal limits (exact ZOH)."""
+    if cp[A_TAUN] == 0.0:
+        return
+    veh = cp[H_VEH : H_VEH + P_SIZE]
+    u = cs[B_U : B_U + 4]
+    for k in range(4):
+        u[k] = out[OUT_U + k]
+    if cp[A_SATM] != 0.0:
+        f = cs[B_F : B_F + 4]
+        inputs_to_forces(u, veh, f)
+        fmin, fmax = veh[P_FMIN], veh[P_FMAX]
+        for j in range(4):
+            f[j] = min(max(f[j], fmin), fmax)
+        forces_to_inputs(f, veh, u)
+    ea = cp[A_EA]
+    for k in range(4):
+        cs[B_A + k] = u[k] + (cs[B_A + k] - u[k]) * ea
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def compensate_q2(i: int, dq: float, cp: np.ndarray, cs: np.ndarray) -> None:
+    """Item 2: add the input (xi_3 - v) to q_{i,2}' = -k_2 q_2 + (xi_3 - v); ftaqc_channel has already applied
+    the decay exp(-k_2 h), so the exact ZOH update adds (1 - exp(-k_2 h)) / k_2 times the input."""
+    if cp[A_Q2C] != 0.0 and cp[ft.F_COMP] != 0.0:
+        cs[ft.G_Q2 + i] += (1.0 - cp[ft.F_EK2 + i]) / cp[ft.F_K2 + i] * dq
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def governor_init(pm: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray) -> None:
+    """Item 6 at the first sample: the offsets of the vehicle from the reference, o(0) = p - p_d,
+    o'(0) = v - v_d, o''(0) = -a_d (the vehicle starts unaccelerated), as the quintic
+    o(s) = (1 - s)^3 [o0 (1 + 3 s + 6 s^2) + o0' T (s + 3 s^2) + o0'' T^2 s^2 / 2], expanded in powers of s."""
+    tg = cp[A_TG]
+    for j in range(3):
+        a0 = pm[j] - ref[j]
+        a1 = 3.0 * a0 + (pm[6 + j] - ref[3 + j]) * tg
+        a2 = 6.0 * a0 + 3.0 * (pm[6 + j] - ref[3 + j]) * tg - 0.5 * ref[6 + j] * tg * tg
+        # (1 - s)^3 (a0 + a1 s + a2 s^2), (1 - s)^3 = 1 - 3 s + 3 s^2 - s^3
+        o = B_GOV + 6 * j
+        cs[o] = a0
+        cs[o + 1] = a1 - 3.0 * a0
+        cs[o + 2] = a2 - 3.0 * a1 + 3.0 * a0
+        cs[o + 3] = -3.0 * a2 + 3.0 * a1 - a0
+        cs[o + 4] = 3.0 * a2 - a1
+        cs[o + 5] = -a2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def governor_offset(j: int, t: float, cp: np.ndarray, cs: np.ndarray) -> tuple[float, float]:
+    """(o_j(t), o_j'(t)) of the start-up governor; zero from T_g on."""
+    tg = cp[A_TG]
+    if t >= tg:
+        return 0.0, 0.0
+    s = t / tg
+    o = B_GOV + 6 * j
+    val = cs[o + 5]
+    der = 5.0 * cs[o + 5]
+    for k in range(4, -1, -1):
+        val = val * s + cs[o + k]
+        if k >= 1:
+            der = der * s + k * cs[o + k]
+    return val, der / tg
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def body_z(meas: np.ndarray) -> tuple[float, float, float]:
+    """The body z axis in the world frame from the measured ZYX angles (eq. 1's translational rows)."""
+    phi, theta, psi = meas[3], meas[4], meas[5]
+    cf, sf, ct, st, cps, sps = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
+    return cf * st * cps + sf * sps, cf * st * sps - sf * cps, cf * ct
+
+
+@njit(cache=True, error_model="numpy")
+def ftaqc_lag_step(
+    t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray
+) -> None:
+    """One control sample of ``ftaqc-lag`` (items 1-5 of the module docstring around ftaqc's channels)."""
+    if cs[B_INIT] == 0.0:  # the thrust model starts at hover, as the plant does
+        cs[B_A] = cp[H_G]
+        cs[B_INIT] = 1.0
+    pm = cs[B_PM : B_PM + 12]
+    predict(meas, pm, cp, cs)
+    if cp[A_TG] > 0.0 and t == 0.0:
+        governor_init(pm, ref, cp, cs)
+    g_ff = -cp[H_G] if cp[ft.F_GRAV] != 0.0 else 0.0
+    ox, oxd, oy, oyd, oz, ozd = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    if cp[A_TG] > 0.0:
+        ox, oxd = governor_offset(0, t, cp, cs)
+        oy, oyd = governor_offset(1, t, cp, cs)
+        oz, ozd = governor_offset(2, t, cp, cs)
+    ux = ft.ftaqc_channel(0, t, pm[0], pm[6], ref[0] + ox, ref[3] + oxd, 0.0, cp, cs, out, abs(ox))
+    uy = ft.ftaqc_channel(1, t, pm[1], pm[7], ref[1] + oy, ref[4] + oyd, 0.0, cp, cs, out, abs(oy))
+    uz = ft.ftaqc_channel(2, t, pm[2], pm[8], ref[2] + oz, ref[5] + ozd, g_ff, cp, cs, out, abs(oz))
+    v1, phd, thd, phdd, thdd, _, _ = position_stage(ux, uy, uz, ref[9], cp, cs, out)
+    v4 = ft.ftaqc_channel(3, t, meas[3], meas[9], phd, phdd, 0.0, cp, cs, out)
+    v5 = ft.ftaqc_channel(4, t, meas[4], meas[10], thd, thdd, 0.0, cp, cs, out)
+    v6 = ft.ftaqc_channel(5, t, meas[5], meas[11], ref[9], ref[10], 0.0, cp, cs, out)
+    u1, d1 = actuator_lead(0, v1, cp, cs)
+    u1 = min(max(u1, cp[H_U1MIN]), cp[H_U1MAX])
+    u4, d4 = actuator_lead(1, v4, cp, cs)
+    u5, d5 = actuator_lead(2, v5, cp, cs)
+    u6, d6 = actuator_lead(3, v6, cp, cs)
+    bx, by, bz = body_z(meas)
+    compensate_q2(0, d1 * bx, cp, cs)  # the thrust filter acts on x, y, z along the body z axis
+    compensate_q2(1, d1 * by, cp, cs)
+    compensate_q2(2, d1 * bz, cp, cs)
+    compensate_q2(3, d4, cp, cs)
+    compensate_q2(4, d5, cp, cs)
+    compensate_q2(5, d6, cp, cs)
+    attitude_stage(u1, u4, u5, u6, cp, cs, out)
+    push_acceleration(meas, cp, cs, out)
+    update_actuator_model(cp, cs, out)

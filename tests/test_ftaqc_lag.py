@@ -1,0 +1,136 @@
+"""ftaqc-lag: the scheme with the actuator and the sensing delay in the design (control/ftaqc_lag.py).
+
+Short flights of the `paper` preset over the cases where ftaqc breaks its barriers (rotor lag, mocap latency,
+a fast reference, a start off the reference), each judged on the raw errors as well as the compensated ones.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from blfquad.scenarios.loader import build_config
+from blfquad.simulation import engine as en
+from blfquad.simulation.runner import simulate
+
+
+def fly(sets, controller="ftaqc-lag", scenario="paper", log=False):
+    return simulate(scenario, controller=controller, sets=sets, log=log)
+
+
+def assert_clean(r, label=""):
+    c = r.constraints
+    assert r.status == "ok", (label, r.status, r.status_time_s, r.status_detail)
+    assert c["violations"] == 0 and c["violations_raw"] == 0, (label, c)
+    assert c["min_margin"] > 0 and c["min_margin_raw"] > 0, (label, c)
+
+
+OFF = [
+    "nominal.motor_tau_s=0.0",
+    "controller.governor_s=0.0",
+    "controller.rate_bandwidth=[0,0,0,0,0,0]",
+    "controller.phi2_scale=[1,1,1,1,1,1]",
+    "controller.k1=[3.0,3.0,3.0,2.0,2.0,1.5]",
+    "controller.k2=[2.0,2.0,2.5,2.0,2.0,1.5]",
+]
+
+
+def test_with_every_addition_off_ftaqc_lag_is_ftaqc_bit_for_bit():
+    sets = ["duration_s=3"]
+    a = fly(sets + OFF, log=True)
+    b = fly(sets, controller="ftaqc", log=True)
+    assert np.array_equal(a.summary, b.summary)
+    assert np.array_equal(a.log, b.log)
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.015, 0.03, 0.045, 0.06])
+def test_rotor_lag_grid_keeps_both_barriers(tau):
+    assert_clean(fly(["duration_s=10", f"plant.motor_tau_s={tau}"]), f"tau={tau}")
+
+
+def test_ftaqc_breaks_its_barrier_where_ftaqc_lag_holds():
+    sets = ["duration_s=3", "plant.motor_tau_s=0.03"]
+    assert fly(sets, controller="ftaqc").status != "ok"
+    assert_clean(fly(sets))
+
+
+@pytest.mark.parametrize("latency", [0.0, 0.01, 0.02, 0.03])
+def test_mocap_latency_grid_keeps_both_barriers(latency):
+    r = fly(["duration_s=10", 'sensor.kind="mocap"', f"sensor.position_latency_s={latency}"])
+    assert_clean(r, f"latency={latency}")
+
+
+def test_eight_second_period():
+    assert_clean(fly(["duration_s=12", "reference.period_s=8"]))
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_start_half_a_metre_off_the_reference(axis, sign):
+    p0 = [0.0, 1.5, 2.0]
+    p0[axis] += 0.5 * sign
+    r = fly(["duration_s=8", f"initial.position={p0}"])
+    assert_clean(r, f"axis {axis} {sign:+}")
+    assert r.metrics["xyz"[axis]]["mvte"] >= 0.5 - 1e-9  # the start really was 0.5 m off
+
+
+def test_yaw_error_is_bounded_near_the_baselines():
+    sets = ["duration_s=20"]
+    lag = fly(sets).metrics["psi"]["rmsvte"]
+    pid = fly(sets, controller="pid").metrics["psi"]["rmsvte"]
+    ftaqc = fly(sets, controller="ftaqc").metrics["psi"]["rmsvte"]
+    assert lag <= 2.0 * pid, (lag, pid)
+    assert lag < ftaqc / 5.0, (lag, ftaqc)
+
+
+def test_ideal_plant_accuracy_stays_close_to_ftaqc():
+    sets = []  # the full 60-s paper preset (the start-up governor costs accuracy in the first 1.5 s)
+    lag, ftaqc = fly(sets).metrics, fly(sets, controller="ftaqc").metrics
+    for a in ("x", "y", "z"):
+        assert lag[a]["rmsvte"] <= 1.1 * ftaqc[a]["rmsvte"], (a, lag[a], ftaqc[a])
+
+
+@pytest.mark.parametrize("sets", [["disturbance.scale=10"], ["plant.mass=0.8"], ["plant.mass=1.8"]])
+def test_keeps_ftaqcs_strengths(sets):
+    assert_clean(fly(["duration_s=10", "nominal.mass=1.2"] + sets), str(sets))
+
+
+def test_the_nominal_lag_does_not_follow_the_plant():
+    cfg = build_config("paper", ["plant.motor_tau_s=0.01"])
+    assert cfg.plant.motor_tau_s == 0.01
+    assert cfg.nominal.motor_tau_s == 0.045  # the paper preset's assumption, not the plant's value
+    cfg = build_config("paper", ["plant.motor_tau_s=0.01", "nominal.motor_tau_s=0.02"])
+    assert cfg.nominal.motor_tau_s == 0.02
+
+
+def test_batch_varying_the_plant_lag_keeps_the_nominal(tmp_path):
+    from blfquad.simulation.batch import make_spec, run_batch
+
+    spec = make_spec("paper", "ftaqc-lag", 3, vary=["plant.motor_tau_s=uniform:0.005:0.06"], sets=["duration_s=1"])
+    summary = run_batch(spec, tmp_path)
+    assert summary["success_rate"] == 1.0
+    rows = (tmp_path / "runs.csv").read_text().splitlines()
+    assert len(rows) == 4
+
+
+def test_the_raw_error_is_monitored_beside_the_compensated_one():
+    """A sample whose compensated z_2 is inside Phi_2 while the raw x_2 - xi leaves it counts as a violation."""
+    from blfquad.control import common as cm
+
+    x = np.zeros(12)
+    ref = np.zeros(12)
+    out = np.zeros(cm.OUT_SIZE)
+    out[cm.OUT_PHI1 : cm.OUT_PHI1 + 6] = 1.0
+    out[cm.OUT_PHI2 : cm.OUT_PHI2 + 6] = 1.0
+    out[cm.OUT_Z2 + 4] = 0.5  # compensated: inside
+    x[10] = 1.5  # theta_dot
+    out[cm.OUT_XI + 4] = 0.0  # raw e_{5,2} = 1.5: outside
+    from blfquad.plant.params import P_FMAX, P_FMIN, P_SIZE
+
+    pp = np.zeros(P_SIZE)
+    pp[P_FMIN], pp[P_FMAX] = 0.0, 10.0
+    res = en.new_summary()
+    en.record_sample(0, 0.0, x, ref, out, pp, np.zeros(4), np.zeros(6), res, np.zeros(en.L_SIZE), False)
+    assert res[en.R_VIOL] == 1 and res[en.R_VIOL_RAW] == 1
+    assert res[en.R_MIN_MARGIN] == pytest.approx(0.5)
+    assert res[en.R_MIN_MARGIN_RAW] == pytest.approx(-0.5)
