@@ -80,11 +80,14 @@ def main() -> None:
         imp, first_cold = cold("ftaqc", cache)
         print(f"cold: first run with an empty cache {first_cold:.2f} s (numba compiles the whole engine, every "
               f"controller, once), import {imp:.2f} s")
-        for c in ("pid", "fls-pid", "ftaqc"):
+        rates = {}
+        for c in ("pid", "fls-pid", "se3", "ftaqc", "ftaqc-lag"):
             _, first_cached = cold(c, cache)
             rate, n = warm(c, repeat)
-            print(f"{c:8s} warm {rate:12,.0f} steps/s ({floor / rate:4.1f}x the plant-only time) | "
+            rates[c] = rate
+            print(f"{c:9s} warm {rate:12,.0f} steps/s ({floor / rate:4.1f}x the plant-only time) | "
                   f"first run in a new process with the cache {first_cached:5.2f} s")
+        print(f"ftaqc-lag / ftaqc: {rates['ftaqc-lag'] / rates['ftaqc']:.2f} of ftaqc's steps per second (target >= 2/3)")
 
 if __name__ == "__main__":
     main()

@@ -8,7 +8,7 @@ import matplotlib.image as mpimg
 import pytest
 from typer.testing import CliRunner
 
-from blfquad.analysis.reproduce import PAPER_TABLE3, TABLE_AXES
+from blfquad.analysis.reproduce import COMPARISONS, CONTROLLERS, PAPER_TABLE3, TABLE_AXES
 from blfquad.cli import app
 
 FIGS = ["fig02.png"] + [f"fig{n:02d}.png" for n in range(5, 13)]
@@ -26,7 +26,7 @@ def test_every_file_is_written(reproduced):
     out, _ = reproduced
     for name in ["table3.json", "table3.md", *FIGS]:
         assert (out / name).stat().st_size > 0, name
-    for c in ("ftaqc", "fls-pid", "pid"):
+    for c in CONTROLLERS:
         assert (out / c / "result.json").exists() and (out / c / "trajectory.csv").exists()
 
 
@@ -39,7 +39,12 @@ def test_table3_measured_values_equal_each_runs_result_json(reproduced):
         assert run["duration_s"] == 4.0
         for a in TABLE_AXES:
             assert doc["measured"][c][a] == run["metrics"][a]
-    assert set(doc["measured_equal_budget"]) == {"ftaqc", "fls-pid", "pid"}
+    assert set(doc["measured_equal_budget"]) == set(CONTROLLERS)
+    assert set(doc["comparisons"]) == set(COMPARISONS)
+    for comp in doc["comparisons"].values():
+        meas = comp["measured"]
+        for c, w in comp["wins_vs_fls_pid"].items():
+            assert w == sum(meas[c][a][m] < meas["fls-pid"][a][m] for a in TABLE_AXES for m in ("mvte", "rmsvte"))
 
 
 def test_figures_are_valid_pngs(reproduced):

@@ -152,12 +152,13 @@ def reproduce(
         fail(str(exc))
     tab = Table(title="Table 3: paper (hardware) beside this simulation (MVTE / RMSVTE, m and rad)")
     tab.add_column("state")
-    for col in ("paper ftaqc", "paper FLS-PID", "sim ftaqc", "sim fls-pid", "sim pid"):
-        tab.add_column(col, justify="right")
     meas = doc["measured"]
+    sims = list(meas)
+    for col in ("paper ftaqc", "paper FLS-PID", *(f"sim {c}" for c in sims)):
+        tab.add_column(col, justify="right")
     for a in TABLE_AXES:
         cells = [f"{PAPER_TABLE3[c][a]['mvte']:.4f} / {PAPER_TABLE3[c][a]['rmsvte']:.4f}" for c in ("ftaqc", "fls-pid")]
-        cells += [f"{meas[c][a]['mvte']:.4f} / {meas[c][a]['rmsvte']:.4f}" for c in ("ftaqc", "fls-pid", "pid")]
+        cells += [f"{meas[c][a]['mvte']:.4f} / {meas[c][a]['rmsvte']:.4f}" for c in sims]
         tab.add_row(a, *cells)
     console.print(tab)
     console.print(
@@ -166,6 +167,10 @@ def reproduce(
         + "; barrier violations: "
         + ", ".join(f"{n} {v}" for n, v in doc["violations"].items())
     )
+    for scen, comp in doc["comparisons"].items():
+        wins = ", ".join(f"{n} {w}/8" for n, w in comp["wins_vs_fls_pid"].items())
+        bad = [f"{n} {s}" for n, s in comp["status"].items() if s != "ok"]
+        console.print(f"{scen}: wins over fls-pid {wins}" + (f"; not ok: {', '.join(bad)}" if bad else ""))
     console.print(f"wrote {len(doc['files'])} files to {out_dir} in {doc['wall_time_s']:.1f} s")
 
 

@@ -1,8 +1,9 @@
 """``blfquad reproduce``: the paper's experiment (Section 4) in simulation, Table 3 and Figures 2, 5-12.
 
 Flies the ``paper`` preset with ``ftaqc`` (the proposed scheme) and ``fls-pid`` (the paper's baseline), and
-``pid`` for context, then writes table3.json, table3.md, fig02.png, fig05.png .. fig12.png and each run's
-result.json and trajectory.csv in a subfolder.
+``ftaqc-lag``, ``pid`` and ``se3`` for context, then writes table3.json, table3.md, fig02.png, fig05.png ..
+fig12.png and each run's result.json and trajectory.csv in a subfolder. The same five controllers then fly the
+comparison on ``hardware-like`` and on both tuned presets (:data:`COMPARISONS`), with wins/8 for each.
 """
 
 from __future__ import annotations
@@ -32,13 +33,37 @@ PAPER_TABLE3 = {
     },
 }
 TABLE_AXES = ("x", "y", "z", "psi")
-CONTROLLERS = ("ftaqc", "fls-pid", "pid")
+CONTROLLERS = ("ftaqc", "ftaqc-lag", "fls-pid", "pid", "se3")
+# the comparison of Table 3 on the ideal plant and on a realistic one, untuned and with one tuning budget each
+COMPARISONS = {
+    "paper": "the `paper` preset: ideal rotors and sensing (Section 4, Tables 1-2, docs/derivation.md)",
+    "hardware-like": "motion-capture sensing (10 ms latency), 20 ms rotor lag, vehicle 10 % heavier than the model",
+    "paper-tuned": "`paper` with every controller's gains tuned on the ideal plant with one budget",
+    "hardware-tuned": "`hardware-like` with every controller's gains tuned on it with one budget",
+}
 
 
-def table3(results: dict[str, Result], tuned: dict[str, Result] | None = None) -> dict:
-    """table3.json: the paper's values and the measured ones (the latter equal each run's result.json).
-    ``measured_equal_budget`` holds the same flights with every controller's gains tuned with one budget
-    (preset ``paper-tuned``, scripts/tune_equal_budget.py)."""
+def wins_over_fls_pid(meas: dict, name: str) -> int:
+    """How many of Table 3's eight numbers (MVTE and RMSVTE of x, y, z, psi) ``name`` has below fls-pid's."""
+    return sum(meas[name][a][m] < meas["fls-pid"][a][m] for a in TABLE_AXES for m in ("mvte", "rmsvte"))
+
+
+def comparison(results: dict[str, Result]) -> dict:
+    """One scenario's Table 3 comparison: metrics, status, both barrier margins, and wins/8 against fls-pid."""
+    meas = {n: {a: r.metrics[a] for a in TABLE_AXES} for n, r in results.items()}
+    return {
+        "measured": meas,
+        "status": {n: r.status for n, r in results.items()},
+        "violations": {n: r.constraints["violations"] for n, r in results.items()},
+        "min_margin": {n: r.constraints["min_margin"] for n, r in results.items()},
+        "min_margin_raw": {n: r.constraints["min_margin_raw"] for n, r in results.items()},
+        "wins_vs_fls_pid": {n: wins_over_fls_pid(meas, n) for n in results if n != "fls-pid"},
+    }
+
+
+def table3(results: dict[str, Result], others: dict[str, dict[str, Result]] | None = None) -> dict:
+    """table3.json: the paper's values and the measured ones on the `paper` preset (they equal each run's
+    result.json), then the same comparison on every scenario of :data:`COMPARISONS` (``comparisons``)."""
     doc = {
         "source": "Table 3 of the paper (hardware, QDrone) beside this simulation (paper preset)",
         "paper": PAPER_TABLE3,
@@ -46,42 +71,77 @@ def table3(results: dict[str, Result], tuned: dict[str, Result] | None = None) -
         "status": {n: r.status for n, r in results.items()},
         "violations": {n: r.constraints["violations"] for n, r in results.items()},
         "transmissions": {n: r.transmissions for n, r in results.items()},
+        "comparisons": {"paper": comparison(results)},
     }
-    if tuned:
-        doc["measured_equal_budget"] = {n: {a: r.metrics[a] for a in TABLE_AXES} for n, r in tuned.items()}
-        doc["status_equal_budget"] = {n: r.status for n, r in tuned.items()}
+    for scen, res in (others or {}).items():
+        doc["comparisons"][scen] = comparison(res)
+    if "paper-tuned" in doc["comparisons"]:  # the name earlier versions used
+        doc["measured_equal_budget"] = doc["comparisons"]["paper-tuned"]["measured"]
+        doc["status_equal_budget"] = doc["comparisons"]["paper-tuned"]["status"]
     return doc
 
 
 def _rows(meas: dict, paper: dict | None) -> tuple[list[str], int]:
     lines, wins = [], 0
+    extra = [c for c in CONTROLLERS if c not in ("ftaqc", "fls-pid") and c in meas]
     for a in TABLE_AXES:
         for m in ("mvte", "rmsvte"):
             mf, mb = meas["ftaqc"][a][m], meas["fls-pid"][a][m]
             wins += mf < mb
-            mp = meas.get("pid", {}).get(a, {}).get(m)
-            pid_cell = f"{mp:.4f}" if mp is not None else "-"
             cells = [a, m.upper()]
             if paper is not None:
                 pf, pb = paper["ftaqc"][a][m], paper["fls-pid"][a][m]
                 cells += [f"{pf:.4f}", f"{pb:.4f}", f"{pb - pf:+.4f} ({100 * (1 - pf / pb):+.0f} %)"]
-            cells += [f"{mf:.4f}", f"{mb:.4f}", f"{mb - mf:+.4f} ({100 * (1 - mf / mb):+.0f} %)", pid_cell]
+            cells += [f"{mf:.4f}", f"{mb:.4f}", f"{mb - mf:+.4f} ({100 * (1 - mf / mb):+.0f} %)"]
+            cells += [f"{meas[c][a][m]:.4f}" for c in extra]
             lines.append("| " + " | ".join(cells) + " |")
     return lines, wins
 
 
+def _comparison_markdown(name: str, comp: dict) -> list[str]:
+    meas = comp["measured"]
+    names = [c for c in CONTROLLERS if c in meas]
+    lines = [
+        f"## `{name}`: {COMPARISONS.get(name, '')}",
+        "",
+        "| state | metric | " + " | ".join(names) + " |",
+        "|---|---|" + "---|" * len(names),
+    ]
+    for a in TABLE_AXES:
+        for m in ("mvte", "rmsvte"):
+            lines.append(f"| {a} | {m.upper()} | " + " | ".join(f"{meas[c][a][m]:.4f}" for c in names) + " |")
+
+    def margin(v):
+        return "-" if v is None else f"{v:.3f}"
+
+    lines += [
+        "| status | | " + " | ".join(comp["status"][c] for c in names) + " |",
+        "| barrier margin (compensated / raw) | | "
+        + " | ".join(f"{margin(comp['min_margin'][c])} / {margin(comp['min_margin_raw'][c])}" for c in names)
+        + " |",
+        "| wins over fls-pid (of 8) | | "
+        + " | ".join("-" if c == "fls-pid" else str(comp["wins_vs_fls_pid"][c]) for c in names)
+        + " |",
+        "",
+    ]
+    return lines
+
+
 def table3_markdown(doc: dict) -> str:
-    """table3.md: measured beside the paper, and ftaqc's improvement over fls-pid per metric."""
+    """table3.md: measured beside the paper, ftaqc's improvement over fls-pid per metric, then the comparison
+    on every scenario with wins/8 for each controller."""
     meas, paper = doc["measured"], doc["paper"]
+    extra = [c for c in CONTROLLERS if c not in ("ftaqc", "fls-pid") and c in meas]
     lines = [
         "# Table 3: MVTE and RMSVTE (m for x, y, z; rad for psi)",
         "",
         "Paper: hardware experiment on the QDrone (Table 3). Measured: this simulation of the `paper` preset",
         "(Section 4 reference and disturbances, Tables 1-2, the documented changes of docs/derivation.md).",
+        "MVTE and RMSVTE count every sample from t = 0, the start transient included.",
         "",
         "| state | metric | paper ftaqc | paper FLS-PID | paper improvement | measured ftaqc | measured fls-pid"
-        " | measured improvement | measured pid (context) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        " | measured improvement | " + " | ".join(f"measured {c}" for c in extra) + " |",
+        "|---|---|---|---|---|---|---|---|" + "---|" * len(extra),
     ]
     rows, wins = _rows(meas, paper)
     lines += rows
@@ -98,26 +158,16 @@ def table3_markdown(doc: dict) -> str:
         + ", ".join(f"{n} {v}" for n, v in doc["transmissions"].items())
         + ".",
         "",
+        "# The same comparison on the ideal and on a realistic plant, untuned and with one tuning budget",
+        "",
+        "Tuned presets: scripts/tune_equal_budget.py gives every controller the same budget (40 random + 10 local",
+        "trials over its gain groups, factors in [1/2, 2]; objective: sum of RMSVTE / Table 3 FLS-PID RMSVTE over",
+        "x, y, z, psi; a flight that is not `ok` scores infinity), on the ideal plant (`paper-tuned`) and on",
+        "`hardware-like` (`hardware-tuned`). Gains tuned on the ideal plant are not a recommendation for hardware.",
+        "",
     ]
-    if "measured_equal_budget" in doc:
-        rows, wins_t = _rows(doc["measured_equal_budget"], None)
-        lines += [
-            "## The same flights with every controller tuned on one budget",
-            "",
-            "Preset `paper-tuned` (scripts/tune_equal_budget.py): each controller's gains searched with the same",
-            "budget (40 random + 10 local trials over six gain groups, factors in [1/2, 2]; objective: sum of",
-            "RMSVTE / Table 3 FLS-PID RMSVTE over x, y, z, psi). On an ideal simulated plant higher gains win, so",
-            "these gains are not a recommendation for hardware; they test whether the ranking survives tuning.",
-            "",
-            "| state | metric | ftaqc | fls-pid | improvement | pid (context) |",
-            "|---|---|---|---|---|---|",
-            *rows,
-            "",
-            f"Tuned: ftaqc beats fls-pid on {wins_t} of 8 numbers. Status: "
-            + ", ".join(f"{n} {s}" for n, s in doc["status_equal_budget"].items())
-            + ".",
-            "",
-        ]
+    for name, comp in doc["comparisons"].items():
+        lines += _comparison_markdown(name, comp)
     return "\n".join(lines)
 
 
@@ -132,11 +182,15 @@ def reproduce(out: Path, sets: list[str] | None = None, progress: Callable[[str]
         r = simulate("paper", name, sets=sets or [])
         r.write(out / name)
         results[name] = r
-    tuned: dict[str, Result] = {}
-    for name in CONTROLLERS:
-        say(f"flying paper-tuned / {name}")
-        tuned[name] = simulate("paper-tuned", name, sets=sets or [], log=False)
-    doc = table3(results, tuned)
+    others: dict[str, dict[str, Result]] = {}
+    for scen in COMPARISONS:
+        if scen == "paper":
+            continue
+        others[scen] = {}
+        for name in CONTROLLERS:
+            say(f"flying {scen} / {name}")
+            others[scen][name] = simulate(scen, name, sets=sets or [], log=False)
+    doc = table3(results, others)
     files = [out / "table3.json", out / "table3.md"]
     atomic_write(files[0], (json.dumps(doc, indent=2) + "\n").encode())
     atomic_write(files[1], table3_markdown(doc).encode())

@@ -26,13 +26,14 @@ compensation, quantizer and eqs. 49-51); ``ftaqc-lag`` adds:
    almost nothing when |Delta| is small (the persistent yaw error). The Lyapunov residual is delta_max.
 5. **Phi_{i,2} sized for the lag**: per-channel factors ``phi2_scale`` on Phi_{i,2} (docs/actuator-lag.md gives
    the rule and its figures).
-6. **A start-up governor** (``governor_s`` = T_g > 0): the position channels track x_d(t) + o(t), where the
+6. **A start-up governor** (``governor_accel`` = a_g > 0): the position channels track x_d(t) + o(t), where the
    quintic o(t) starts at the vehicle's offset from the reference (position, velocity, acceleration) and is zero
-   with its first two derivatives from T_g on, so the errors start at zero and the velocity barrier is feasible
+   with its first two derivatives from T_g on (T_g sized so that o'' stays within a_g), so the errors start at
+   zero and the velocity barrier is feasible
    from rest behind a moving reference. Eq. 8 adjusts Phi_{i,1} on |z_{i,1}| + |o_i|, so that the boundary
    stays above the error from the true reference, which the constraint monitor checks.
 
-With ``tau_n = 0`` item 1 is the identity (u = v), with D = 0 item 3 is, and with T_g = 0 item 6 is; with all
+With ``tau_n = 0`` item 1 is the identity (u = v), with D = 0 item 3 is, and with a_g = 0 item 6 is; with all
 of them off, ``eps = 0`` and unit scales, ``ftaqc-lag`` is ``ftaqc`` exactly (a test checks it).
 """
 
@@ -59,6 +60,8 @@ from blfquad.plant.mixing import forces_to_inputs, inputs_to_forces
 from blfquad.plant.params import P_FMAX, P_FMIN, P_SIZE
 
 MAX_DELAY_STEPS = 200  # predictor ring length (control steps)
+GOV_KP = 5.7735026894  # peak |o''| T^2 / |o0| of the governor's position part (10 / sqrt(3))
+GOV_KV = 3.9402339530  # peak |o''| T / |o0'| of its velocity part
 
 # ---- parameters after ftaqc's ------------------------------------------------------------------------------
 A_TAUN = ft.CP_SIZE  # assumed rotor lag tau_n [s] (0: no actuator step)
@@ -67,8 +70,10 @@ A_K3 = A_EA + 1  # k_3 [1/s]
 A_Q2C = A_K3 + 1  # 1: compensate the actuator filter in q_2 (eq. 25 pattern)
 A_SATM = A_Q2C + 1  # 1: clip the actuator model to the nominal rotor limits
 A_ND = A_SATM + 1  # predictor horizon in control steps (0: none)
-A_TG = A_ND + 1  # start-up governor duration T_g [s] (0: none)
-A_FP = A_TG + 1  # 4 actuator command filters (U_1, u_4, u_5, u_6), FP_SIZE each
+A_AG = A_ND + 1  # start-up governor's acceleration budget a_g [m/s^2] (0: no governor)
+A_TMIN = A_AG + 1  # its shortest duration [s]
+A_TMAX = A_TMIN + 1  # its longest duration [s] (below T_c, so that Phi_{i,1} has not shrunk yet)
+A_FP = A_TMAX + 1  # 4 actuator command filters (U_1, u_4, u_5, u_6), FP_SIZE each
 A_SIZE = A_FP + 4 * FP_SIZE
 
 # ---- state after ftaqc's -----------------------------------------------------------------------------------
@@ -81,7 +86,8 @@ B_U = B_HEAD + 1  # scratch: 4 inputs
 B_F = B_U + 4  # scratch: 4 forces
 B_PM = B_F + 4  # scratch: the predicted measurement (12)
 B_GOV = B_PM + 12  # 3 x 6 coefficients of the governor's offset polynomial o_j(s), s = t / T_g
-BS_SIZE = B_GOV + 18
+B_TG = B_GOV + 18  # the governor's duration T_g, sized at the first sample
+BS_SIZE = B_TG + 1
 
 
 def pack_ftaqc_lag(header: np.ndarray, g, cfg) -> np.ndarray:
@@ -100,7 +106,9 @@ def pack_ftaqc_lag(header: np.ndarray, g, cfg) -> np.ndarray:
     cp[A_Q2C] = 1.0 if g.actuator_compensation else 0.0
     cp[A_SATM] = 1.0 if g.actuator_saturation_model else 0.0
     cp[A_ND] = delay_steps(assumed_delay(cfg), h) if g.predictor else 0
-    cp[A_TG] = g.governor_s
+    cp[A_AG] = g.governor_accel
+    cp[A_TMIN] = g.governor_min_s
+    cp[A_TMAX] = max(g.governor_max_s, g.governor_min_s)
     for k in range(4):
         cp[A_FP + k * FP_SIZE : A_FP + (k + 1) * FP_SIZE] = filter_params(
             g.actuator_filter_wn, g.actuator_filter_damping, h
@@ -208,8 +216,16 @@ def compensate_q2(i: int, dq: float, cp: np.ndarray, cs: np.ndarray) -> None:
 def governor_init(pm: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray) -> None:
     """Item 6 at the first sample: the offsets of the vehicle from the reference, o(0) = p - p_d,
     o'(0) = v - v_d, o''(0) = -a_d (the vehicle starts unaccelerated), as the quintic
-    o(s) = (1 - s)^3 [o0 (1 + 3 s + 6 s^2) + o0' T (s + 3 s^2) + o0'' T^2 s^2 / 2], expanded in powers of s."""
-    tg = cp[A_TG]
+    o(s) = (1 - s)^3 [o0 (1 + 3 s + 6 s^2) + o0' T (s + 3 s^2) + o0'' T^2 s^2 / 2], expanded in powers of s.
+    T_g is the shortest duration in [``governor_min_s``, ``governor_max_s``] whose position and velocity parts
+    keep the offset's acceleration within a_g on every axis: their peaks are 5.774 |o0| / T^2 and
+    3.940 |o0'| / T."""
+    ag = cp[A_AG]
+    tg = cp[A_TMIN]
+    for j in range(3):
+        tg = max(tg, GOV_KV * abs(pm[6 + j] - ref[3 + j]) / ag, np.sqrt(GOV_KP * abs(pm[j] - ref[j]) / ag))
+    tg = min(tg, cp[A_TMAX])
+    cs[B_TG] = tg
     for j in range(3):
         a0 = pm[j] - ref[j]
         a1 = 3.0 * a0 + (pm[6 + j] - ref[3 + j]) * tg
@@ -227,7 +243,7 @@ def governor_init(pm: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarra
 @njit(cache=True, error_model="numpy", inline="always")
 def governor_offset(j: int, t: float, cp: np.ndarray, cs: np.ndarray) -> tuple[float, float]:
     """(o_j(t), o_j'(t)) of the start-up governor; zero from T_g on."""
-    tg = cp[A_TG]
+    tg = cs[B_TG]
     if t >= tg:
         return 0.0, 0.0
     s = t / tg
@@ -259,11 +275,11 @@ def ftaqc_lag_step(
         cs[B_INIT] = 1.0
     pm = cs[B_PM : B_PM + 12]
     predict(meas, pm, cp, cs)
-    if cp[A_TG] > 0.0 and t == 0.0:
+    if cp[A_AG] > 0.0 and t == 0.0:
         governor_init(pm, ref, cp, cs)
     g_ff = -cp[H_G] if cp[ft.F_GRAV] != 0.0 else 0.0
     ox, oxd, oy, oyd, oz, ozd = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    if cp[A_TG] > 0.0:
+    if cp[A_AG] > 0.0:
         ox, oxd = governor_offset(0, t, cp, cs)
         oy, oyd = governor_offset(1, t, cp, cs)
         oz, ozd = governor_offset(2, t, cp, cs)

@@ -346,7 +346,9 @@ class FtaqcLagGains(FtaqcGains):
     )
     delta_max: PosVec6 = Field([10.0] * 6, description="caps on that delta_i (the residual of the Lyapunov bound)")
     phi2_scale: PosVec6 = Field([1.0] * 6, description="factors on Phi_{i,2} (times boundary2.scale)")
-    governor_s: NonNeg = Field(0.0, description="s, start-up governor duration T_g (0: none)")
+    governor_accel: NonNeg = Field(0.0, description="m/s^2, start-up governor's acceleration budget (0: none)")
+    governor_min_s: NonNeg = Field(0.5, description="s, the governor's shortest duration")
+    governor_max_s: NonNeg = Field(1.5, description="s, its longest duration (keep it below boundary.tc_s)")
 
 
 GAINS["ftaqc-lag"] = FtaqcLagGains

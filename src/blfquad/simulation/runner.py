@@ -96,7 +96,7 @@ def check_initial_barrier(cfg: Config, gains) -> None:
                 f"{key}: the initial {axis} error {e1:+.4g} {unit} must be inside the initial barrier "
                 f"Phi_{{{i + 1},1}}(0) = {phi1:.4g} {unit} (ftaqc; eq. 22 is undefined outside)"
             )
-        if getattr(gains, "governor_s", 0.0) > 0.0 and i < 3:
+        if getattr(gains, "governor_accel", 0.0) > 0.0 and i < 3:
             continue  # ftaqc-lag's start-up governor starts the position channels' z at zero
         alpha0 = -gains.k1[i] * e1 + ref[ird] + e1 * phi1d / phi1
         z2 = x0[iv] - alpha0
