@@ -97,8 +97,8 @@ def run(
         f" at t = {res.status_time_s:.3f} s ({res.status_detail})" if res.status_time_s is not None else ""
     )
     console.print(
-        f"status: {status}; barrier violations: {c['violations']}; "
-        f"transmissions: {res.transmissions}; wall time {res.wall_time_s:.2f} s"
+        f"status: {status}; barrier violations: {c['violations']} (of them with the raw errors: "
+        f"{c['violations_raw']}); transmissions: {res.transmissions}; wall time {res.wall_time_s:.2f} s"
     )
     for p in paths:
         console.print(f"wrote {p}")

@@ -14,7 +14,7 @@ from blfquad.plant.params import P_SENS
 from blfquad.plant.sensing import SP_SIZE, measure, seed_sensor
 from blfquad.scenarios.loader import ConfigError, build_config, controller_gains
 from blfquad.scenarios.reference import REF_SIZE, reference
-from blfquad.scenarios.schema import Config, VehicleConfig
+from blfquad.scenarios.schema import ASSUMED_KEYS, Config, VehicleConfig
 from blfquad.simulation import engine as en
 from blfquad.simulation.build import pack, vehicle
 from blfquad.simulation.result import Result
@@ -111,8 +111,12 @@ def check_initial_barrier(cfg: Config, gains) -> None:
 def resolved_config(cfg: Config, controller: str, gains) -> dict:
     """The fully resolved config as a plain dict (result.json's ``config``)."""
     d = cfg.model_dump(mode="json")
-    nom = (cfg.nominal or cfg.plant).model_dump(mode="json")
-    d["nominal"] = {k: v for k, v in nom.items() if k in VehicleConfig.model_fields}
+    if cfg.nominal is not None:
+        d["nominal"] = cfg.nominal.model_dump(mode="json")
+    else:  # the controller's model is the true vehicle, and it assumes ideal rotors and sensing
+        nom = cfg.plant.model_dump(mode="json")
+        d["nominal"] = {k: v for k, v in nom.items() if k in VehicleConfig.model_fields}
+        d["nominal"].update({k: 0.0 for k in ASSUMED_KEYS})
     d["controller"] = {"name": controller, **gains.model_dump(mode="json")}
     return d
 
