@@ -87,7 +87,8 @@ def main() -> None:
             rates[c] = rate
             print(f"{c:9s} warm {rate:12,.0f} steps/s ({floor / rate:4.1f}x the plant-only time) | "
                   f"first run in a new process with the cache {first_cached:5.2f} s")
-        print(f"ftaqc-lag / ftaqc: {rates['ftaqc-lag'] / rates['ftaqc']:.2f} of ftaqc's steps per second (target >= 2/3)")
+        ratio = rates["ftaqc-lag"] / rates["ftaqc"]
+        print(f"ftaqc-lag / ftaqc: {ratio:.2f} of ftaqc's steps per second (target >= 2/3)")
 
 if __name__ == "__main__":
     main()
