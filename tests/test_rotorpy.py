@@ -347,3 +347,24 @@ def test_rotor_fault_and_mocap_sensing_act_on_the_rotorpy_plant_as_on_the_native
     d = max_diff(nat, rp)
     assert max(d["x"], d["y"], d["z"]) < 5e-4, d
     assert rp.metrics["psi"]["mvte"] > 0.01  # rotor 1's torque loss turns the vehicle (yaw)
+
+
+@needs_rotorpy
+def test_ftaqc_lag_keeps_both_barriers_on_the_rotorpy_qdrone_where_ftaqc_breaks_them():
+    """The QDrone set's 30 ms rotor lag breaks ftaqc's theta barrier at about 0.29 s (above); ftaqc-lag, which
+    assumes 45 ms (the paper preset's nominal), keeps the raw and the compensated errors inside."""
+    res = blfquad.simulate("paper", "ftaqc-lag", sets=ROTORPY + ["duration_s=3"], log=False)
+    assert res.status == "ok", (res.status, res.status_time_s, res.status_detail)
+    c = res.constraints
+    assert c["violations"] == 0 and c["violations_raw"] == 0 and c["min_margin_raw"] > 0.3, c
+    su_nominal = res.config["nominal"]
+    assert su_nominal["motor_tau_s"] == 0.045  # the assumption, not the vehicle's tau_m = 0.03
+
+
+@needs_rotorpy
+def test_the_controllers_assumed_lag_is_not_the_rotorpy_vehicles_own():
+    from blfquad.plant import rotorpy_backend as rb
+
+    su = rb.rotorpy_setup(resolve("paper", "ftaqc-lag", ROTORPY + ['plant.rotorpy_vehicle="crazyflie"'])[0])
+    assert su.params["tau_m"] == rb.vehicle_params("crazyflie")["tau_m"]
+    assert su.cfg.nominal.motor_tau_s == 0.045 and su.cfg.nominal.mass == rb.vehicle_params("crazyflie")["mass"]
