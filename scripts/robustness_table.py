@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import shutil
 import time
 from pathlib import Path
 
@@ -140,6 +141,7 @@ def main() -> None:
                "vary": spec["vary"], "controllers": {}}
         for c in CONTROLLERS:
             out = args.out / fam / c
+            shutil.rmtree(out, ignore_errors=True)  # a fresh batch (an interrupted one would need --resume)
             bs = make_spec(spec["scenario"], c, runs, vary=spec["vary"], sets=spec["sets"], seed=1)
             run_batch(bs, out, figure=False)
             per["controllers"][c] = summarize(out / "runs.csv")
