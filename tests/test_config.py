@@ -245,6 +245,61 @@ def test_a_file_that_inherits_an_unknown_preset_is_refused(tmp_path):
     assert error_of(str(path)).startswith("inherit:")
 
 
+def test_an_unknown_inherited_preset_gets_the_nearest_preset_name(tmp_path):
+    path = tmp_path / "child.toml"
+    path.write_text('inherit = "papr"\n')
+    msg = error_of(str(path))
+    assert "'papr'" in msg and "did you mean 'paper'?" in msg and "paper-verbatim" in msg
+
+
+def test_a_file_can_inherit_a_file_given_relative_to_itself(tmp_path, monkeypatch):
+    (tmp_path / "shared").mkdir()
+    (tmp_path / "shared" / "base.toml").write_text('inherit = "paper"\nduration_s = 2.0\n[plant]\nmass = 1.3\n')
+    (tmp_path / "studies").mkdir()
+    (tmp_path / "studies" / "child.toml").write_text('inherit = "../shared/base.toml"\n[plant]\nrot_drag = 0.002\n')
+    monkeypatch.chdir(tmp_path / "shared")  # not the child's folder: the path is relative to the child
+    cfg = build_config(str(tmp_path / "studies" / "child.toml"))
+    assert cfg.scenario == "child" and cfg.duration_s == 2.0
+    assert cfg.plant.mass == 1.3 and cfg.plant.rot_drag == 0.002
+    assert cfg.reference.kind == "paper-helix"  # and the preset under the base
+
+
+def test_an_inherited_file_that_is_missing_is_named(tmp_path):
+    path = tmp_path / "child.toml"
+    path.write_text('inherit = "base.toml"\n')
+    msg = error_of(str(path))
+    assert msg.startswith("inherit:") and "base.toml" in msg and "not found" in msg
+
+
+def test_an_inherit_cycle_is_refused_with_its_chain(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "a.toml").write_text('inherit = "b.toml"\n')
+    (tmp_path / "b.toml").write_text('inherit = "a.toml"\n')
+    msg = error_of("a.toml")
+    assert msg.startswith("inherit:") and "a.toml -> b.toml -> a.toml" in msg
+
+
+def test_a_file_that_inherits_itself_is_refused(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "self.toml").write_text('inherit = "self.toml"\n')
+    msg = error_of("self.toml")
+    assert msg.startswith("inherit:") and "self.toml -> self.toml" in msg
+
+
+def test_a_scenario_file_that_is_not_utf8_is_refused_saying_it_must_be_utf8(tmp_path):
+    path = tmp_path / "latin1.toml"
+    path.write_bytes('inherit = "paper"\n# vitesse réglée\nduration_s = 1.0\n'.encode("latin-1"))
+    msg = error_of(str(path))
+    assert str(path) in msg and "UTF-8" in msg and "UnicodeDecodeError" not in msg
+
+
+def test_an_inherited_file_that_is_not_utf8_is_refused_naming_it(tmp_path):
+    (tmp_path / "base.toml").write_bytes("duration_s = 1.0 # réglé\n".encode("latin-1"))
+    (tmp_path / "child.toml").write_text('inherit = "base.toml"\n')
+    msg = error_of(str(tmp_path / "child.toml"))
+    assert "base.toml" in msg and "UTF-8" in msg
+
+
 def test_unknown_preset_is_refused_naming_it_and_the_presets():
     msg = error_of("papr")
     assert "'papr'" in msg and "paper" in msg and "did you mean 'paper'" in msg

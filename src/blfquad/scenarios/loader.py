@@ -36,37 +36,88 @@ def _read_toml_text(text: str, where: str) -> dict:
         raise ConfigError(f"{where}: malformed TOML: {exc}") from None
 
 
-def load_scenario_dict(scenario: str, _depth: int = 0) -> tuple[str, dict]:
-    """(name, raw dict) of a preset name or a TOML file path. A top-level ``inherit = "<preset>"`` key starts
-    from that preset and overrides it."""
-    if scenario in preset_names():
-        text = (resources.files("blfquad.scenarios") / "presets" / f"{scenario}.toml").read_text()
-        name, raw = scenario, _read_toml_text(text, f"preset {scenario}")
+MAX_INHERIT_DEPTH = 8
+
+
+def load_scenario_dict(scenario: str) -> tuple[str, dict]:
+    """(name, raw dict) of a preset name or a TOML file path. A top-level ``inherit`` key starts from another
+    scenario and overrides it: a preset name, or a TOML file path relative to the file that inherits it. A cycle
+    is refused with its chain (``inherit: cycle a.toml -> b.toml -> a.toml``)."""
+    return _load(scenario, None, [], [])
+
+
+def _presets_dir() -> Path:
+    return Path(str(resources.files("blfquad.scenarios") / "presets"))
+
+
+def _path_like(ref: str) -> bool:
+    return ref.endswith(".toml") or "/" in ref or "\\" in ref
+
+
+def _read_scenario_file(path: Path, shown: str) -> dict:
+    """The TOML table of a scenario file (UTF-8, as TOML requires)."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"scenario file {shown}: unreadable ({exc.strerror or exc.__class__.__name__})") from None
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"scenario file {shown}: not UTF-8 (byte 0x{data[exc.start]:02x} at offset {exc.start}); "
+            "scenario files must be UTF-8 text (TOML is UTF-8)"
+        ) from None
+    return _read_toml_text(text, f"scenario file {shown}")
+
+
+def _load(ref: str, base: Path | None, chain: list[str], seen: list[str]) -> tuple[str, dict]:
+    """Load ``ref`` (a preset name or a path; relative to ``base``, the folder of the including file, when it is
+    inherited), following its ``inherit``. ``chain``/``seen``: the refs as written and their identities so far."""
+    presets = preset_names()
+    inherited = base is not None
+    if ref in presets:
+        key, name, where = f"preset {ref}", ref, f"preset {ref}"
+        path, folder = None, _presets_dir()
     else:
-        path = Path(scenario)
-        if not (path.suffix == ".toml" or path.exists() or "/" in scenario):
-            close = difflib.get_close_matches(scenario, preset_names(), n=1)
+        path = Path(ref) if base is None or Path(ref).is_absolute() else base / ref
+        if not (_path_like(ref) or path.exists()):
+            close = difflib.get_close_matches(ref, presets, n=1)
+            if inherited:
+                hint = f"; did you mean {close[0]!r}?" if close else ""
+                raise ConfigError(
+                    f"inherit: {ref!r} (in {chain[-1]}) is neither a preset ({', '.join(presets)}) nor a .toml "
+                    f"file{hint}"
+                )
             hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise ConfigError(
-                f"scenario {scenario!r}: not a preset ({', '.join(preset_names())}) nor a .toml file{hint}"
-            )
+            raise ConfigError(f"scenario {ref!r}: not a preset ({', '.join(presets)}) nor a .toml file{hint}")
         if not path.exists():
-            raise ConfigError(f"scenario file {scenario}: not found")
+            if inherited:
+                raise ConfigError(f"inherit: file {ref!r} (in {chain[-1]}) not found (looked for {path})")
+            raise ConfigError(f"scenario file {ref}: not found")
         if not path.is_file():
-            raise ConfigError(f"scenario file {scenario}: not a file")
-        try:
-            text = path.read_text()
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ConfigError(f"scenario file {scenario}: unreadable ({exc.__class__.__name__})") from None
-        name, raw = path.stem, _read_toml_text(text, f"scenario file {scenario}")
+            if inherited:
+                raise ConfigError(f"inherit: {ref!r} (in {chain[-1]}) is not a file ({path})")
+            raise ConfigError(f"scenario file {ref}: not a file")
+        key, name, where, folder = str(path.resolve()), path.stem, f"scenario file {ref}", path.resolve().parent
+    shown = [*chain, ref]
+    if key in seen:
+        raise ConfigError(f"inherit: cycle {' -> '.join(shown)} (a scenario cannot inherit itself)")
+    if len(chain) > MAX_INHERIT_DEPTH:
+        raise ConfigError(f"inherit: chain deeper than {MAX_INHERIT_DEPTH} scenarios: {' -> '.join(shown)}")
+    if ref in presets:
+        text = (resources.files("blfquad.scenarios") / "presets" / f"{ref}.toml").read_text(encoding="utf-8")
+        raw = _read_toml_text(text, where)
+    else:
+        raw = _read_scenario_file(path, ref)
     inherit = raw.pop("inherit", None)
     if inherit is not None:
-        if not isinstance(inherit, str) or inherit not in preset_names():
-            raise ConfigError(f"inherit: must be one of {', '.join(preset_names())}, got {inherit!r}")
-        if _depth > 8:
-            raise ConfigError(f"inherit: chain deeper than 8 presets at {inherit!r}")
-        _, base = load_scenario_dict(inherit, _depth + 1)
-        raw = merge(base, raw)
+        if not isinstance(inherit, str) or not inherit.strip():
+            raise ConfigError(
+                f"inherit: must be a preset name ({', '.join(presets)}) or a .toml file path, got {inherit!r} "
+                f"(in {ref})"
+            )
+        _, base_raw = _load(inherit, folder, shown, [*seen, key])
+        raw = merge(base_raw, raw)
     return name, raw
 
 
