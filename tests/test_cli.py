@@ -100,6 +100,33 @@ def test_run_writes_a_trajectory_csv_with_units_and_one_row_per_control_sample(s
     assert header[names.index("x")] == "x [m]" and header[names.index("t")] == "t [s]"
 
 
+def test_run_reports_flight_time_and_total_time_separately(short_run):
+    proc, _ = short_run
+    found = re.search(r"flight (\d+\.\d+) s, total (\d+\.\d+) s \(writing files included\)", proc.stdout)
+    assert found, proc.stdout
+    assert float(found.group(2)) >= float(found.group(1))
+    assert "wall time" not in proc.stdout
+
+
+def test_run_strict_exits_1_when_the_status_is_not_ok_and_still_writes_the_files(tmp_path):
+    args = ("run", "paper", "-c", "pid", "--set", "duration_s=0.5", "--set", "limits.box_m=1.0")  # starts outside
+    proc = blfquad(*args, "--out", "strict", "--strict", cwd=tmp_path)
+    assert proc.returncode == 1, (proc.stdout, proc.stderr)
+    doc = json.loads((tmp_path / "strict" / "result.json").read_text())
+    assert doc["status"] != "ok" and (tmp_path / "strict" / "trajectory.csv").exists()
+    assert f"status {doc['status']}" in proc.stderr and "--strict" in proc.stderr
+    assert "Traceback" not in proc.stdout + proc.stderr
+    plain = blfquad(*args, "--out", "plain", cwd=tmp_path)  # without --strict: the run finished, exit 0
+    assert plain.returncode == 0, plain.stderr
+    assert json.loads((tmp_path / "plain" / "result.json").read_text())["status"] == doc["status"]
+
+
+def test_run_strict_exits_0_when_the_status_is_ok(tmp_path):
+    proc = blfquad("run", "paper", "-c", "pid", "--set", "duration_s=0.2", "--out", "o", "--strict", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "o" / "result.json").read_text())["status"] == "ok"
+
+
 def test_run_without_mat_writes_no_mat_file(short_run):
     _, out = short_run
     assert not (out / "trajectory.mat").exists()
@@ -159,6 +186,73 @@ def test_list_exits_zero_and_names_presets_controllers_and_keys(tmp_path):
         assert word in proc.stdout, word
 
 
+def config_keys() -> list[str]:
+    """Every key `blfquad list` documents: the Config fields and each controller's gains, dotted."""
+    from blfquad.scenarios.schema import GAINS, Config
+
+    keys: list[str] = []
+
+    def walk(model, prefix: str) -> None:
+        for key, fld in model.model_fields.items():
+            default = fld.get_default(call_default_factory=True)
+            if getattr(fld.annotation, "model_fields", None) is not None and hasattr(default, "model_dump"):
+                walk(type(default), f"{prefix}{key}.")
+            else:
+                keys.append(f"{prefix}{key}")
+
+    walk(Config, "")
+    for name, model in GAINS.items():
+        walk(model, f"controller.{name}.")
+    return keys
+
+
+@pytest.mark.parametrize("columns", [80, 200])
+def test_list_prints_every_key_whole(columns):
+    from typer.testing import CliRunner
+
+    from blfquad.cli import app
+
+    res = CliRunner().invoke(app, ["list"], env={"COLUMNS": str(columns)})
+    assert res.exit_code == 0, res.stderr
+    words = set(res.stdout.split())
+    cut = [k for k in config_keys() if k not in words]
+    assert not cut, cut
+    assert "sensor.position_latency_s" in words and "…" not in res.stdout
+
+
+def test_list_says_its_defaults_are_the_schema_defaults_not_a_presets():
+    from typer.testing import CliRunner
+
+    from blfquad.cli import app
+
+    res = CliRunner().invoke(app, ["list"], env={"COLUMNS": "200"})
+    header = next(line for line in res.stdout.splitlines() if "config keys" in line)
+    assert "schema defaults" in header and "paper" in header and "no preset" in header
+
+
+# ---- --version, --help -----------------------------------------------------------------------------------------
+def test_version_prints_the_package_version_and_exits_0(tmp_path):
+    import blfquad as pkg
+
+    proc = blfquad("--version", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == f"blfquad {pkg.__version__}"
+
+
+@pytest.mark.parametrize("command", ["run", "batch", "crosscheck"])
+def test_controller_option_names_its_choices_in_help(command):
+    from typer.testing import CliRunner
+
+    from blfquad.cli import app
+    from blfquad.scenarios.schema import GAINS
+
+    res = CliRunner().invoke(app, [command, "--help"], env={"COLUMNS": "250"})
+    assert res.exit_code == 0, res.stderr
+    line = next(line for line in res.stdout.splitlines() if "--controller" in line)
+    for name in GAINS:
+        assert re.search(rf"(?<![\w-]){re.escape(name)}(?![\w-])", line), (name, line)
+
+
 # ---- bad input: exit 2, one line, no traceback -----------------------------------------------------------------
 BAD = [
     (["run", "paper", "--set", "plant.mas=1.3"], "plant.mas"),
@@ -214,3 +308,65 @@ def test_bad_input_in_a_real_process_exits_2_with_one_stderr_line(tmp_path, args
     assert len(lines) == 1, proc.stderr
     assert culprit in lines[0]
     assert "Traceback" not in proc.stdout + proc.stderr
+
+
+USAGE = [
+    (["run", "paper", "--mat", "true"], "--mat"),
+    (["run", "--mat", "false", "paper"], "--mat"),
+    (["run", "paper", "--strict", "yes"], "--strict"),
+    (["batch", "paper", "--resume", "1"], "--resume"),
+    (["run", "paper", "--seed", "abc"], "--seed"),
+    (["run", "paper", "--seed=abc"], "--seed"),
+    (["batch", "paper", "--runs", "many"], "--runs"),
+    (["run", "paper", "--bogus"], "--bogus"),
+    (["run", "paper", "--seed"], "--seed"),
+    (["run"], "scenario"),
+    (["fly", "paper"], "fly"),
+]
+USAGE_IDS = [
+    "flag-given-true", "flag-given-false", "strict-given-yes", "resume-given-1", "int-not-int", "int-equals-not-int",
+    "runs-not-int", "unknown-option", "option-without-value", "missing-scenario", "unknown-command",
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("args", "culprit"), USAGE, ids=USAGE_IDS)
+def test_usage_error_exits_2_with_one_plain_line_naming_the_option(tmp_path, monkeypatch, args, culprit):
+    from typer.testing import CliRunner
+
+    from blfquad.cli import app
+
+    monkeypatch.chdir(tmp_path)
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 2, (res.stdout, res.stderr, res.exception)
+    assert isinstance(res.exception, SystemExit)
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1, res.stderr
+    assert lines[0].startswith("blfquad: error: ") and culprit in lines[0]
+    assert not set("╭╮╰╯│─") & set(res.stderr) and "Usage:" not in res.stderr
+    assert not list(tmp_path.iterdir())
+
+
+def test_flag_given_a_value_names_the_flag_in_a_real_process(tmp_path):
+    proc = blfquad("run", "paper", "--mat", "true", cwd=tmp_path)
+    assert proc.returncode == 2, (proc.stdout, proc.stderr)
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("blfquad: error: --mat: a flag, it takes no value (got 'true')")
+    assert "╭" not in proc.stderr and "Traceback" not in proc.stderr and not proc.stdout.strip()
+
+
+@pytest.mark.parametrize(
+    ("option", "words"),
+    [(["--workers", "0"], ["--workers", "between 1 and"]), (["--chunk-size", "0"], ["--chunk-size", ">= 1"])],
+)
+def test_batch_bad_option_exits_2_without_creating_the_output_folder(tmp_path, monkeypatch, option, words):
+    from typer.testing import CliRunner
+
+    from blfquad.cli import app
+
+    monkeypatch.chdir(tmp_path)
+    res = CliRunner().invoke(app, ["batch", "paper", "-c", "pid", "--runs", "2", "--out", "bo", *option])
+    assert res.exit_code == 2, (res.stdout, res.stderr, res.exception)
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and all(w in lines[0] for w in words), res.stderr
+    assert not (tmp_path / "bo").exists()

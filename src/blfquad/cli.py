@@ -6,17 +6,95 @@ or path and what is allowed, never a traceback.
 
 from __future__ import annotations
 
+import re
 import sys
+import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
+from rich import box
 from rich.console import Console
 from rich.table import Table
+from typer.core import TyperGroup
 
+from blfquad import __version__
 from blfquad.scenarios.loader import ConfigError
+from blfquad.scenarios.schema import GAINS
+
+# click's exception classes, from whichever click this typer uses (recent typer versions vendor their own copy)
+UsageError = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
+ClickException = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
+
+CONTROLLER_CHOICES = ", ".join(GAINS)
+BOOL_WORDS = {"true", "false", "yes", "no", "on", "off", "1", "0", "t", "f", "y", "n"}
+
+
+def usage_message(exc: UsageError, argv: Sequence[str]) -> str:
+    """One line for a usage error of the parser (bad option value, unknown option, missing argument...)."""
+    message = " ".join(exc.format_message().split())
+    if "unexpected extra argument" in message and exc.ctx is not None:
+        flags = [o for p in exc.ctx.command.params if getattr(p, "is_flag", False) for o in p.opts]
+        extra = re.search(r"\(([^()]*)\)\s*\.?$", message)
+        extras = set(extra.group(1).split()) if extra else set()
+        for tok, nxt in zip(argv, argv[1:], strict=False):
+            if tok in flags and not nxt.startswith("-") and (nxt.lower() in BOOL_WORDS or nxt in extras):
+                return (
+                    f"{tok}: a flag, it takes no value (got {nxt!r}); give {tok} alone to turn it on, "
+                    "leave it out to keep it off"
+                )
+    param = getattr(exc, "param", None)
+    if isinstance(exc, typer.BadParameter) and exc.__class__.__name__ == "BadParameter" and param is not None:
+        opts = list(getattr(param, "opts", []))
+        if opts and opts[0].startswith("-"):  # an option's value: name the option and what was given
+            given = [nxt for tok, nxt in zip(argv, argv[1:], strict=False) if tok in opts]
+            given += [a.split("=", 1)[1] for a in argv if "=" in a and a.split("=", 1)[0] in opts]
+            detail = " ".join(exc.message.split())
+            message = f"{opts[0]}: {detail}" + (
+                f" (got {given[-1]!r})" if given and repr(given[-1]) not in detail else ""
+            )
+    message = message.rstrip(".")
+    if exc.ctx is not None:
+        message += f" (see '{exc.ctx.command_path} --help')"
+    return message
+
+
+class Group(TyperGroup):
+    """Usage errors of the parser as one line on stderr (``blfquad: error: ...``, exit 2), not a framed box."""
+
+    def main(
+        self,
+        args: Sequence[str] | None = None,
+        prog_name: str | None = None,
+        complete_var: str | None = None,
+        standalone_mode: bool = True,
+        **extra: Any,
+    ) -> Any:
+        argv = list(sys.argv[1:] if args is None else args)
+        if not standalone_mode:
+            return super().main(argv, prog_name, complete_var, standalone_mode, **extra)
+        try:
+            rv = super().main(argv, prog_name, complete_var, False, **extra)
+        except UsageError as exc:
+            if type(exc).__name__ == "NoArgsIsHelpError":
+                exc.show()  # bare `blfquad`: the help (no_args_is_help)
+                sys.exit(exc.exit_code)
+            err_console.print(
+                f"blfquad: error: {usage_message(exc, argv)}", markup=False, highlight=False, soft_wrap=True
+            )
+            sys.exit(exc.exit_code)
+        except ClickException as exc:
+            err_console.print(f"blfquad: error: {exc.format_message()}", markup=False, highlight=False)
+            sys.exit(exc.exit_code)
+        except typer.Abort:
+            err_console.print("blfquad: aborted", markup=False, highlight=False)
+            sys.exit(1)
+        sys.exit(rv if isinstance(rv, int) else 0)  # in this mode an Exit comes back as its code
+
 
 app = typer.Typer(
+    cls=Group,
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
@@ -26,16 +104,37 @@ console = Console()
 err_console = Console(stderr=True)
 
 
+def print_version(value: bool) -> None:
+    if value:
+        console.print(f"blfquad {__version__}", markup=False, highlight=False)
+        raise typer.Exit(0)
+
+
+@app.callback()
+def root(
+    version: Annotated[
+        bool,
+        typer.Option("--version", help="print the version and exit", is_eager=True, callback=print_version),
+    ] = False,
+) -> None:
+    pass
+
+
 def fail(message: str) -> None:
     """Print one line and exit 2 (bad input)."""
     err_console.print(f"blfquad: error: {message}", markup=False, highlight=False, soft_wrap=True)
     raise typer.Exit(2)
 
 
-def check_out_dir(out: Path) -> Path:
-    """The output folder must be creatable and writable."""
+def check_out_path(out: Path) -> None:
+    """What can be checked of --out before anything is created: it is not a file."""
     if out.exists() and not out.is_dir():
         fail(f"--out {out}: exists and is not a folder")
+
+
+def check_out_dir(out: Path) -> Path:
+    """The output folder must be creatable and writable."""
+    check_out_path(out)
     try:
         out.mkdir(parents=True, exist_ok=True)
         probe = out / ".blfquad-write-test"
@@ -44,6 +143,14 @@ def check_out_dir(out: Path) -> Path:
     except OSError as exc:
         fail(f"--out {out}: not writable ({exc.strerror or exc.__class__.__name__})")
     return out
+
+
+def remove_if_empty(folder: Path) -> None:
+    """Remove a folder this command created, if nothing was written to it."""
+    try:
+        folder.rmdir()
+    except OSError:
+        pass
 
 
 def metrics_table(title: str, results: dict) -> Table:
@@ -63,20 +170,23 @@ def metrics_table(title: str, results: dict) -> Table:
 @app.command()
 def run(
     scenario: Annotated[str, typer.Argument(help="preset name (blfquad list) or a TOML file")],
-    controller: Annotated[str, typer.Option("--controller", "-c", help="controller name")] = "ftaqc",
+    controller: Annotated[str, typer.Option("--controller", "-c", help=f"controller: {CONTROLLER_CHOICES}")] = "ftaqc",
     out: Annotated[Path | None, typer.Option(help="output folder")] = None,
     set_: Annotated[list[str] | None, typer.Option("--set", help="KEY=VALUE override, TOML value")] = None,
     seed: Annotated[int | None, typer.Option(help="random seed (sensor noise etc.)")] = None,
     mat: Annotated[bool, typer.Option("--mat", help="also write trajectory.mat (MATLAB)")] = False,
+    strict: Annotated[
+        bool, typer.Option("--strict", help="exit 1 when the run's status is not ok (the files are still written)")
+    ] = False,
 ) -> None:
     """Fly one scenario; write DIR/result.json and DIR/trajectory.csv; print a summary."""
     from blfquad.simulation.runner import check_log_size, resolve, simulate
 
+    t_start = time.perf_counter()
     if seed is not None and seed < 0:
         fail(f"--seed: must be >= 0, got {seed}")
     out_path = out or Path("blfquad-out") / "run"
-    if out_path.exists() and not out_path.is_dir():
-        fail(f"--out {out_path}: exists and is not a folder")
+    check_out_path(out_path)
     try:
         cfg, _ = resolve(scenario, controller, set_ or [], seed)  # validate before anything is created
         check_log_size(cfg)
@@ -98,10 +208,14 @@ def run(
     )
     console.print(
         f"status: {status}; barrier violations: {c['violations']} (of them with the raw errors: "
-        f"{c['violations_raw']}); transmissions: {res.transmissions}; wall time {res.wall_time_s:.2f} s"
+        f"{c['violations_raw']}); transmissions: {res.transmissions}; flight {res.wall_time_s:.2f} s, "
+        f"total {time.perf_counter() - t_start:.2f} s (writing files included)"
     )
     for p in paths:
         console.print(f"wrote {p}")
+    if strict and res.status != "ok":
+        err_console.print(f"blfquad: status {res.status}, not ok (--strict): exit 1", markup=False, highlight=False)
+        raise typer.Exit(1)
 
 
 @app.command(name="list")
@@ -113,12 +227,10 @@ def list_() -> None:
 
     console.print("[bold]presets[/bold]: " + ", ".join(preset_names()))
     console.print("[bold]controllers[/bold]:")
+    width = max(len(name) for name in REGISTRY)
     for name, spec in REGISTRY.items():
-        console.print(f"  {name:8s} {spec.summary}")
-    tab = Table(title="config keys")
-    tab.add_column("key")
-    tab.add_column("default")
-    tab.add_column("unit / meaning")
+        console.print(f"  {name:{width}s} {spec.summary}", highlight=False)
+    rows: list[tuple[str, str, str]] = []
 
     def walk(model, prefix: str) -> None:
         for key, fld in model.model_fields.items():
@@ -127,11 +239,22 @@ def list_() -> None:
             if sub is not None and default is not None and hasattr(default, "model_dump"):
                 walk(type(default), f"{prefix}{key}.")
                 continue
-            tab.add_row(f"{prefix}{key}", str(default), fld.description or "")
+            rows.append((f"{prefix}{key}", str(default), fld.description or ""))
 
     walk(Config, "")
     for cname, model in GAINS.items():
         walk(model, f"controller.{cname}.")
+    console.print(
+        "[bold]config keys[/bold] with the schema defaults, which are no preset's values: a TOML file without "
+        "inherit starts from them, and every preset (paper included) overrides some (see its .toml)",
+        highlight=False,
+    )
+    tab = Table(box=box.SIMPLE_HEAD, pad_edge=False)
+    tab.add_column("key", no_wrap=True, min_width=max(len(r[0]) for r in rows))  # keys whole, never cut
+    tab.add_column("default", overflow="fold")
+    tab.add_column("unit / meaning", overflow="fold")
+    for row in rows:
+        tab.add_row(*row)
     console.print(tab)
 
 
@@ -186,7 +309,9 @@ def main() -> None:
 @app.command()
 def batch(
     scenario: Annotated[str, typer.Argument(help="preset name (blfquad list) or a TOML file")],
-    controller: Annotated[str, typer.Option("--controller", "-c", help="built-in controller name")] = "ftaqc",
+    controller: Annotated[
+        str, typer.Option("--controller", "-c", help=f"built-in controller: {CONTROLLER_CHOICES}")
+    ] = "ftaqc",
     runs: Annotated[int, typer.Option("--runs", "-n", help="runs (with grid keys: repetitions of the grid)")] = 100,
     vary: Annotated[
         list[str] | None,
@@ -208,12 +333,17 @@ def batch(
     """Monte Carlo / grid study: many flights with drawn keys; DIR/runs.csv, summary.json, distributions.png."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-    from blfquad.simulation.batch import BatchInterrupted, make_spec, run_batch
+    from blfquad.simulation.batch import BatchInterrupted, check_run_options, check_scheduler, make_spec, run_batch
 
-    try:
+    try:  # every option before the output folder is created
         spec = make_spec(scenario, controller, runs, vary or [], set_ or [], seed)
+        check_run_options(workers, chunk_size)
+        if scheduler is not None:
+            check_scheduler(scheduler)
     except ConfigError as exc:
         fail(str(exc))
+    check_out_path(out)
+    created = not out.exists()
     out_dir = check_out_dir(out)
     columns = (TextColumn("flying"), BarColumn(), MofNCompleteColumn(), TextColumn("runs"), TimeRemainingColumn())
     try:
@@ -230,6 +360,8 @@ def batch(
                 progress=lambda done, total: bar.update(task, completed=done, total=total),
             )
     except ConfigError as exc:
+        if created:
+            remove_if_empty(out_dir)  # a refusal (say, an unreachable --scheduler) leaves no empty folder
         fail(str(exc))
     except BatchInterrupted as exc:
         s = exc.summary
@@ -262,7 +394,9 @@ def batch(
 @app.command()
 def crosscheck(
     scenario: Annotated[str, typer.Argument(help="preset name (blfquad list) or a TOML file")],
-    controller: Annotated[str, typer.Option("--controller", "-c", help="built-in controller name")] = "ftaqc",
+    controller: Annotated[
+        str, typer.Option("--controller", "-c", help=f"built-in controller: {CONTROLLER_CHOICES}")
+    ] = "ftaqc",
     out: Annotated[Path | None, typer.Option(help="output folder")] = None,
     set_: Annotated[list[str] | None, typer.Option("--set", help="KEY=VALUE override of both runs, TOML value")] = None,
     seed: Annotated[int | None, typer.Option(help="random seed")] = None,
@@ -275,8 +409,7 @@ def crosscheck(
     if seed is not None and seed < 0:
         fail(f"--seed: must be >= 0, got {seed}")
     out_path = out or Path("blfquad-out") / "crosscheck"
-    if out_path.exists() and not out_path.is_dir():
-        fail(f"--out {out_path}: exists and is not a folder")
+    check_out_path(out_path)
     try:
         check_inputs(scenario, controller, set_ or [], seed)  # validate both runs before anything is created
     except ConfigError as exc:

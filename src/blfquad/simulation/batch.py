@@ -1051,6 +1051,24 @@ def _dask_chunks(
         client.cancel([f for f in futures if not f.done()])
 
 
+def check_run_options(workers: int | None, chunk_size: int) -> None:
+    """--workers and --chunk-size (ConfigError naming the option and the allowed values)."""
+    if chunk_size < 1:
+        raise ConfigError(f"--chunk-size: must be >= 1, got {chunk_size}")
+    if workers is not None and not 1 <= workers <= numba.config.NUMBA_NUM_THREADS:
+        raise ConfigError(f"--workers: must be between 1 and {numba.config.NUMBA_NUM_THREADS}, got {workers}")
+
+
+def check_scheduler(scheduler: Any) -> None:
+    """What can be checked of --scheduler without connecting: the Dask extra is installed, an address is given."""
+    if isinstance(scheduler, str) and not scheduler.strip():
+        raise ConfigError("--scheduler: empty address; give tcp://HOST:PORT")
+    import importlib.util
+
+    if importlib.util.find_spec("distributed") is None:
+        raise ConfigError("--scheduler: needs the optional extra: pip install 'blfquad[dask]'")
+
+
 def run_batch(
     spec: BatchSpec,
     out_dir: str | Path,
@@ -1075,10 +1093,7 @@ def run_batch(
     t_start = time.perf_counter()
     out = Path(out_dir)
     builder = RunBuilder.from_spec(spec)
-    if chunk_size < 1:
-        raise ConfigError(f"--chunk-size: must be >= 1, got {chunk_size}")
-    if workers is not None and not 1 <= workers <= numba.config.NUMBA_NUM_THREADS:
-        raise ConfigError(f"--workers: must be between 1 and {numba.config.NUMBA_NUM_THREADS}, got {workers}")
+    check_run_options(workers, chunk_size)
     client, own_client = connect(scheduler) if scheduler is not None else (None, False)
     try:
         return _run_batch(
