@@ -1,7 +1,7 @@
 """The command line: ``blfquad run``, ``blfquad list``, ``blfquad reproduce`` (design.md contract).
 
-Exit status: 0 when a run finished (whatever its status says), 2 for bad input, with one line naming the key
-or path and what is allowed, never a traceback.
+Exit status: 0 when a run finished (whatever its status says; with ``run --strict``: 1 when it is not ``ok``), 2 for
+bad input, with one line naming the key, option or path and what is allowed, never a traceback nor a framed box.
 """
 
 from __future__ import annotations
