@@ -56,8 +56,7 @@ from blfquad.control.common import (
     init_common_state,
     position_stage,
 )
-from blfquad.plant.mixing import forces_to_inputs, inputs_to_forces
-from blfquad.plant.params import P_FMAX, P_FMIN, P_SIZE
+from blfquad.plant.params import P_B, P_FMAX, P_FMIN, P_JXX, P_JYY, P_JZZ, P_K, P_L, P_M
 
 MAX_DELAY_STEPS = 200  # predictor ring length (control steps)
 GOV_KP = 5.7735026894  # peak |o''| T^2 / |o0| of the governor's position part (10 / sqrt(3))
@@ -82,10 +81,8 @@ B_FS = B_A + 4  # 4 actuator filter states
 B_INIT = B_FS + 4 * FS_SIZE  # 0 until the first sample
 B_RING = B_INIT + 1  # MAX_DELAY_STEPS x 3 commanded accelerations
 B_HEAD = B_RING + 3 * MAX_DELAY_STEPS  # next ring slot
-B_U = B_HEAD + 1  # scratch: 4 inputs
-B_F = B_U + 4  # scratch: 4 forces
-B_PM = B_F + 4  # scratch: the predicted measurement (12)
-B_GOV = B_PM + 12  # 3 x 6 coefficients of the governor's offset polynomial o_j(s), s = t / T_g
+B_PM = B_HEAD + 1  # scratch: the predicted position (3) and velocity (3)
+B_GOV = B_PM + 6  # 3 x 6 coefficients of the governor's offset polynomial o_j(s), s = t / T_g
 B_TG = B_GOV + 18  # the governor's duration T_g, sized at the first sample
 BS_SIZE = B_TG + 1
 
@@ -135,32 +132,32 @@ def init_ftaqc_lag(cp: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def predict(meas: np.ndarray, pm: np.ndarray, cp: np.ndarray, cs: np.ndarray) -> None:
+def predict(meas: np.ndarray, cp: np.ndarray, cs: np.ndarray) -> None:
     """Item 3: position and velocity carried over the assumed delay with the commanded accelerations of the
-    last n_D samples (oldest first, trapezoidal in position); pm gets the predicted measurement."""
-    for j in range(12):
-        pm[j] = meas[j]
+    last n_D samples (oldest first, trapezoidal in position), into cs[B_PM:] (positions, then velocities)."""
+    for j in range(3):
+        cs[B_PM + j] = meas[j]
+        cs[B_PM + 3 + j] = meas[6 + j]
     n = int(cp[A_ND])
     if n == 0:
         return
     head = int(cs[B_HEAD])
     h = cp[H_DT]
     for m in range(n, 0, -1):  # sample k - m, m = n (oldest) .. 1
-        slot = (head - m) % MAX_DELAY_STEPS
+        o = B_RING + 3 * ((head - m) % MAX_DELAY_STEPS)
         for j in range(3):
-            a = cs[B_RING + 3 * slot + j]
-            pm[j] += h * (pm[6 + j] + 0.5 * h * a)
-            pm[6 + j] += h * a
+            a = cs[o + j]
+            cs[B_PM + j] += h * (cs[B_PM + 3 + j] + 0.5 * h * a)
+            cs[B_PM + 3 + j] += h * a
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def push_acceleration(meas: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
+def push_acceleration(bx: float, by: float, bz: float, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """Store this sample's commanded acceleration for the predictor: the delivered-thrust model along the
-    measured body z axis (eq. 1's translational rows), minus gravity."""
+    measured body z axis (bx, by, bz; eq. 1's translational rows), minus gravity."""
     if cp[A_ND] == 0.0:
         return
     u1 = cs[B_A] if cp[A_TAUN] != 0.0 else out[OUT_U]
-    bx, by, bz = body_z(meas)
     head = int(cs[B_HEAD])
     o = B_RING + 3 * head
     cs[o] = u1 * bx
@@ -185,23 +182,30 @@ def actuator_lead(k: int, v: float, cp: np.ndarray, cs: np.ndarray) -> tuple[flo
 @njit(cache=True, error_model="numpy", inline="always")
 def update_actuator_model(cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """Advance the models a of the delivered inputs one step towards what was transmitted (out[OUT_U:], after the
-    quantizer and the thrust clamp), optionally clipped rotor by rotor to the nominal limits (exact ZOH)."""
+    quantizer and the thrust clamp), optionally clipped rotor by rotor to the nominal limits (eq. 2 and its
+    inverse with the nominal vehicle, as plant/mixing.py; exact ZOH of the first-order model)."""
     if cp[A_TAUN] == 0.0:
         return
-    veh = cp[H_VEH : H_VEH + P_SIZE]
-    u = cs[B_U : B_U + 4]
-    for k in range(4):
-        u[k] = out[OUT_U + k]
+    u1, u2, u3, u4 = out[OUT_U], out[OUT_U + 1], out[OUT_U + 2], out[OUT_U + 3]
     if cp[A_SATM] != 0.0:
-        f = cs[B_F : B_F + 4]
-        inputs_to_forces(u, veh, f)
-        fmin, fmax = veh[P_FMIN], veh[P_FMAX]
-        for j in range(4):
-            f[j] = min(max(f[j], fmin), fmax)
-        forces_to_inputs(f, veh, u)
+        v = H_VEH
+        m, arm, jx, jy, jz = cp[v + P_M], cp[v + P_L], cp[v + P_JXX], cp[v + P_JYY], cp[v + P_JZZ]
+        ratio = cp[v + P_B] / cp[v + P_K]
+        s, a, b, c = m * u1, jx * u2 / arm, jy * u3 / arm, jz * u4 / ratio
+        fmin, fmax = cp[v + P_FMIN], cp[v + P_FMAX]
+        f1 = min(max(0.25 * (s + a + b + c), fmin), fmax)
+        f2 = min(max(0.25 * (s + a - b - c), fmin), fmax)
+        f3 = min(max(0.25 * (s - a - b + c), fmin), fmax)
+        f4 = min(max(0.25 * (s - a + b - c), fmin), fmax)
+        u1 = (f1 + f2 + f3 + f4) / m
+        u2 = arm * (f1 + f2 - f3 - f4) / jx
+        u3 = arm * (f1 - f2 - f3 + f4) / jy
+        u4 = ratio * (f1 - f2 + f3 - f4) / jz
     ea = cp[A_EA]
-    for k in range(4):
-        cs[B_A + k] = u[k] + (cs[B_A + k] - u[k]) * ea
+    cs[B_A] = u1 + (cs[B_A] - u1) * ea
+    cs[B_A + 1] = u2 + (cs[B_A + 1] - u2) * ea
+    cs[B_A + 2] = u3 + (cs[B_A + 2] - u3) * ea
+    cs[B_A + 3] = u4 + (cs[B_A + 3] - u4) * ea
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -213,7 +217,7 @@ def compensate_q2(i: int, dq: float, cp: np.ndarray, cs: np.ndarray) -> None:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def governor_init(pm: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray) -> None:
+def governor_init(cs: np.ndarray, ref: np.ndarray, cp: np.ndarray) -> None:
     """Item 6 at the first sample: the offsets of the vehicle from the reference, o(0) = p - p_d,
     o'(0) = v - v_d, o''(0) = -a_d (the vehicle starts unaccelerated), as the quintic
     o(s) = (1 - s)^3 [o0 (1 + 3 s + 6 s^2) + o0' T (s + 3 s^2) + o0'' T^2 s^2 / 2], expanded in powers of s.
@@ -223,13 +227,15 @@ def governor_init(pm: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarra
     ag = cp[A_AG]
     tg = cp[A_TMIN]
     for j in range(3):
-        tg = max(tg, GOV_KV * abs(pm[6 + j] - ref[3 + j]) / ag, np.sqrt(GOV_KP * abs(pm[j] - ref[j]) / ag))
+        dp, dv = cs[B_PM + j] - ref[j], cs[B_PM + 3 + j] - ref[3 + j]
+        tg = max(tg, GOV_KV * abs(dv) / ag, np.sqrt(GOV_KP * abs(dp) / ag))
     tg = min(tg, cp[A_TMAX])
     cs[B_TG] = tg
     for j in range(3):
-        a0 = pm[j] - ref[j]
-        a1 = 3.0 * a0 + (pm[6 + j] - ref[3 + j]) * tg
-        a2 = 6.0 * a0 + 3.0 * (pm[6 + j] - ref[3 + j]) * tg - 0.5 * ref[6 + j] * tg * tg
+        a0 = cs[B_PM + j] - ref[j]
+        dv = cs[B_PM + 3 + j] - ref[3 + j]
+        a1 = 3.0 * a0 + dv * tg
+        a2 = 6.0 * a0 + 3.0 * dv * tg - 0.5 * ref[6 + j] * tg * tg
         # (1 - s)^3 (a0 + a1 s + a2 s^2), (1 - s)^3 = 1 - 3 s + 3 s^2 - s^3
         o = B_GOV + 6 * j
         cs[o] = a0
@@ -273,19 +279,19 @@ def ftaqc_lag_step(
     if cs[B_INIT] == 0.0:  # the thrust model starts at hover, as the plant does
         cs[B_A] = cp[H_G]
         cs[B_INIT] = 1.0
-    pm = cs[B_PM : B_PM + 12]
-    predict(meas, pm, cp, cs)
+    predict(meas, cp, cs)
     if cp[A_AG] > 0.0 and t == 0.0:
-        governor_init(pm, ref, cp, cs)
+        governor_init(cs, ref, cp)
     g_ff = -cp[H_G] if cp[ft.F_GRAV] != 0.0 else 0.0
     ox, oxd, oy, oyd, oz, ozd = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     if cp[A_AG] > 0.0:
         ox, oxd = governor_offset(0, t, cp, cs)
         oy, oyd = governor_offset(1, t, cp, cs)
         oz, ozd = governor_offset(2, t, cp, cs)
-    ux = ft.ftaqc_channel(0, t, pm[0], pm[6], ref[0] + ox, ref[3] + oxd, 0.0, cp, cs, out, abs(ox))
-    uy = ft.ftaqc_channel(1, t, pm[1], pm[7], ref[1] + oy, ref[4] + oyd, 0.0, cp, cs, out, abs(oy))
-    uz = ft.ftaqc_channel(2, t, pm[2], pm[8], ref[2] + oz, ref[5] + ozd, g_ff, cp, cs, out, abs(oz))
+    p0, p1, p2, v0, v1, v2 = cs[B_PM], cs[B_PM + 1], cs[B_PM + 2], cs[B_PM + 3], cs[B_PM + 4], cs[B_PM + 5]
+    ux = ft.ftaqc_channel(0, t, p0, v0, ref[0] + ox, ref[3] + oxd, 0.0, cp, cs, out, abs(ox))
+    uy = ft.ftaqc_channel(1, t, p1, v1, ref[1] + oy, ref[4] + oyd, 0.0, cp, cs, out, abs(oy))
+    uz = ft.ftaqc_channel(2, t, p2, v2, ref[2] + oz, ref[5] + ozd, g_ff, cp, cs, out, abs(oz))
     v1, phd, thd, phdd, thdd, _, _ = position_stage(ux, uy, uz, ref[9], cp, cs, out)
     v4 = ft.ftaqc_channel(3, t, meas[3], meas[9], phd, phdd, 0.0, cp, cs, out)
     v5 = ft.ftaqc_channel(4, t, meas[4], meas[10], thd, thdd, 0.0, cp, cs, out)
@@ -303,5 +309,5 @@ def ftaqc_lag_step(
     compensate_q2(4, d5, cp, cs)
     compensate_q2(5, d6, cp, cs)
     attitude_stage(u1, u4, u5, u6, cp, cs, out)
-    push_acceleration(meas, cp, cs, out)
+    push_acceleration(bx, by, bz, cp, cs, out)
     update_actuator_model(cp, cs, out)
