@@ -27,6 +27,7 @@ def assert_clean(r, label=""):
 
 OFF = [
     "nominal.motor_tau_s=0.0",
+    "nominal.sensing_delay_s=0.0",
     "controller.governor_accel=0.0",
     "controller.rate_bandwidth=[0,0,0,0,0,0]",
     "controller.phi2_scale=[1,1,1,1,1,1]",
