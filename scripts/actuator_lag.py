@@ -49,7 +49,7 @@ CONTROLLERS = ("ftaqc", "ftaqc-lag")
 AXES = ("x", "y", "z", "phi", "theta", "psi")
 
 TAU_GRID_MS = list(range(0, 61, 1))
-TAU_EXTRA_MS = [70, 80, 100, 120]  # ftaqc-lag beyond the brief's grid, to check its predicted limit
+TAU_EXTRA_MS = list(range(62, 81, 2)) + [90, 100, 120]  # ftaqc-lag past the brief's grid, to find its limit
 DELAY_GRID_MS = list(range(0, 41, 1))
 SEEDS = (0, 1, 2)
 W_GRID = np.logspace(-2, 4.5, 20000)  # rad/s
@@ -201,6 +201,35 @@ def invert_eq37(u, z2, phi2, kappa: float, delta):
     return np.sqrt(x)
 
 
+def sized_delta(big_delta, w: float, phi2, kappa: float, delta_max: float):
+    """ftaqc-lag's delta_i = min(Delta^2 / ((1 - kappa) w Phi2^2), delta_max), floored at 1e-12."""
+    d = np.asarray(big_delta) ** 2 / ((1.0 - kappa) * w * np.asarray(phi2) ** 2)
+    return np.maximum(np.minimum(d, delta_max), 1e-12)
+
+
+def invert_eq37_sized(u, z2, phi2, kappa: float, w: float, delta_max: float):
+    """|Delta| from eq. 37's output with ftaqc-lag's sized delta_i (bisection: |u| grows with |Delta|)."""
+    eta = np.abs(z2) / np.maximum(phi2**2 - z2**2, 1e-12)
+    target = np.abs(u)
+    lo, hi = np.zeros_like(target), np.full_like(target, 1e4)
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        dl = sized_delta(mid, w, phi2, kappa, delta_max)
+        val = eta * mid * mid / ((1.0 - kappa) * np.sqrt((eta * mid) ** 2 + dl * dl))
+        low = val < target
+        lo, hi = np.where(low, mid, lo), np.where(low, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+def slope_stats(d, u, z2, phi2, i: int):
+    """(|Delta|, eq. 37's slope at eta = 0) along a flight on channel i, with the controller's delta_i."""
+    if d.rate_bw is None:
+        dl = invert_eq37(u, z2, phi2, d.kappa, d.delta[i])
+        return dl, effective_gain(dl, d.kappa, d.delta[i], phi2)
+    dl = invert_eq37_sized(u, z2, phi2, d.kappa, d.rate_bw[i], d.delta_max[i])
+    return dl, effective_gain(dl, d.kappa, sized_delta(dl, d.rate_bw[i], phi2, d.kappa, d.delta_max[i]), phi2)
+
+
 # ------------------------------------------------------------------------------------------------------------
 # the design's parameters, read from the resolved scenario (so that the analysis follows the preset)
 
@@ -257,9 +286,10 @@ def design(controller: str, sets: list[str] | None = None) -> Design:
            "control_dt_s": cfg.control_dt_s, "T_c": cfg.boundary.tc_s,
            "mocap_rate_hz": cfg.sensor.position_rate_hz, "velocity_cutoff_hz": cfg.sensor.velocity_cutoff_hz}
     if controller == "ftaqc-lag":
-        from blfquad.scenarios.schema import assumed_lag
+        from blfquad.scenarios.schema import assumed_delay, assumed_lag
 
         d.tau_n = assumed_lag(cfg)
+        raw["assumed_sensing_delay_s"] = assumed_delay(cfg)
         d.act_wn, d.act_zeta = g.actuator_filter_wn, g.actuator_filter_damping
         d.act_comp = bool(g.actuator_compensation)
         d.rate_bw, d.delta_max, d.phi2_scale = list(g.rate_bandwidth), list(g.delta_max), list(g.phi2_scale)
@@ -287,10 +317,10 @@ def comp_m(s, d: Design, ch: Channel):
 
 
 def attitude_regime(d: Design, i: int) -> tuple[str, float | None]:
-    """The regime that represents a channel in a loop analysis: ftaqc R2 (its large-signal law), ftaqc-lag R1
-    with its sized slope omega_i where the cap delta_max lets the slope be exactly omega_i (x, y), else R2."""
-    if d.rate_bw is not None and d.delta_max[i] > d.delta[i]:
-        return "R1", d.rate_bw[i]
+    """The regime that represents a channel inside the x loop: R2 for both controllers. ftaqc-lag's delta_i rule
+    gives eq. 37 the slope omega_i only while the exogenous part of Delta dominates; for the part of Delta that
+    the channel's own errors make (Delta ~ c z2) the gate's argument is (1 - kappa) omega_i / c, a constant, so
+    the law is R2 scaled by sigma((1 - kappa) omega_i / c) <= 1 (docs/actuator-lag.md). R2 is the envelope."""
     return "R2", None
 
 
@@ -321,24 +351,13 @@ def x_loop(s, d: Design, op_x: Channel, op_theta: Channel, delay: float | None, 
     return loop_gain(s, op_x, x_actuator(s, d, op_theta, tau), reg, gain, comp_m(s, d, op_x), y_m, v_m)
 
 
-def dominant_root(fun, w_c: float) -> complex | None:
-    """The closed-loop root of 1 + L(s) = 0 next to the crossover (Newton from several starts); the one with
-    the largest real part among those that converge with an oscillatory part."""
-    best = None
-    for w0 in (0.7 * w_c, w_c, 1.3 * w_c):
-        s = complex(-0.05 * w_c, w0)
-        for _ in range(60):
-            f = 1.0 + fun(s)
-            df = (fun(s + 1e-6) - fun(s - 1e-6)) / 2e-6
-            if df == 0:
-                break
-            step = -f / df
-            s += step
-            if abs(step) < 1e-10:
-                break
-        if abs(1.0 + fun(s)) < 1e-8 and s.imag > 0.1 and (best is None or s.real > best.real):
-            best = s
-    return best
+def dominant_root(fun, w_c: float) -> complex:
+    """The closed-loop root of 1 + L(s) = 0 next to the gain crossover, to first order: one Newton step from
+    s = j omega_c, s = j omega_c - (1 + L)/L' (exact as PM -> 0; deterministic and smooth in the parameters,
+    where a full Newton search jumps between branches of the delay's infinitely many roots)."""
+    s0 = 1j * w_c
+    dl = (fun(s0 + 1e-6 * w_c) - fun(s0 - 1e-6 * w_c)) / (2e-6 * w_c)
+    return s0 - (1.0 + fun(s0)) / dl
 
 
 def x_growth(d: Design, ops_x: list, ops_th: list, times: np.ndarray, delay: float, tau: float = 0.0) -> dict:
@@ -376,9 +395,8 @@ def flight_record(r, controller: str) -> dict:
     mm = [v for v in (c["min_margin"], c["min_margin_raw"]) if v is not None]
     rec = {"status": r.status, "status_time_s": r.status_time_s, "min_margin": float(min(mm)) if mm else None,
            "violations": c["violations"], "first_violation_channel": c["first_violation_channel"]}
-    if r.log is not None:
-        th = theta_margins(r)
-        rec.update(th)
+    if r.log is not None and r.log.shape[0]:
+        rec.update(theta_margins(r))
     return rec
 
 
@@ -458,9 +476,10 @@ def fft_filter(x: np.ndarray, h: float, resp) -> np.ndarray:
 def lag_prediction(d: Design, base: Base, tau: float, window_s: float | None = None) -> dict:
     """Predicted raw rate error e2(t) = e2_0(t) + (H_tau - H_0) N and its barrier margin (theta)."""
     ch = operating_theta(d, base)
-    m = (lambda s: comp_m(s, d, ch))
-    resp = (lambda s: need_sensitivity(s, ch, actuator(s, d, tau), m(s))
-            - need_sensitivity(s, ch, actuator(s, d, 0.0), m(s)))
+    def resp(s):
+        m = comp_m(s, d, ch)
+        return need_sensitivity(s, ch, actuator(s, d, tau), m) - need_sensitivity(s, ch, actuator(s, d, 0.0), m)
+
     e2 = base.e2 + fft_filter(base.need, d.h, resp)
     w = slice(None) if window_s is None else base.t <= window_s
     marg = (base.phi2[w] - np.abs(e2[w])) / base.phi2[w]
@@ -530,7 +549,13 @@ def replay(d: Design, base: Base, taus) -> np.ndarray:
 
 
 def replay_limit(d: Design, base: Base, hi: float = 0.3) -> float | None:
-    return solve_root(lambda tau: float(replay(d, base, [tau])[0]), 0.0, hi)
+    """The rotor lag at which the replay's theta rate margin reaches zero."""
+    grid = np.linspace(0.0, hi, 31)
+    m = replay(d, base, grid)
+    bad = np.nonzero(~(m > 0.0))[0]
+    if len(bad) == 0 or bad[0] == 0:
+        return None
+    return solve_root(lambda tau: float(replay(d, base, [tau])[0]), grid[bad[0] - 1], grid[bad[0]], n_scan=2)
 
 
 def operating_theta(d: Design, base: Base) -> Channel:
@@ -540,10 +565,19 @@ def operating_theta(d: Design, base: Base) -> Channel:
     return d.ch[4].with_op(1.0, 0.0, base.phi2[k], base.phi2_dot[k])
 
 
-def solve_root(fun, lo: float, hi: float, tol: float = 1e-5) -> float | None:
-    """Bisection for fun(x) = 0 on [lo, hi] (fun(lo) > 0 > fun(hi)); None if no sign change."""
-    flo, fhi = fun(lo), fun(hi)
-    if not (flo > 0.0 > fhi):
+def solve_root(fun, lo: float, hi: float, tol: float = 1e-5, n_scan: int = 13) -> float | None:
+    """The first x in [lo, hi] where fun changes from > 0 to <= 0: a scan on n_scan points, then bisection in
+    the first bracket; None if fun stays > 0 (or is not finite)."""
+    xs = np.linspace(lo, hi, n_scan)
+    prev = xs[0]
+    if not fun(prev) > 0.0:
+        return None
+    for x in xs[1:]:
+        if not fun(x) > 0.0:
+            lo, hi = prev, x
+            break
+        prev = x
+    else:
         return None
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
@@ -555,7 +589,8 @@ def solve_root(fun, lo: float, hi: float, tol: float = 1e-5) -> float | None:
 
 
 def predicted_lag_limit(d: Design, base: Base, hi: float = 0.3) -> float | None:
-    return solve_root(lambda tau: lag_prediction(d, base, tau)["margin"], 0.0, hi)
+    """The rotor lag at which the R2 model's theta rate margin reaches zero."""
+    return solve_root(lambda tau: lag_prediction(d, base, tau)["margin"], 0.0, hi, n_scan=31)
 
 
 def need_swing(base: Base, tc: float) -> dict:
@@ -603,11 +638,11 @@ def theta_gain_stats(d: Design, base: Base, window_s: float) -> dict:
     """|Delta| (eq. 37 inverted) and the effective gain K = Delta^2/((1 - kappa) delta Phi2^2) on theta while
     the start transient lasts."""
     w = base.t <= window_s
-    dl = invert_eq37(base.u5[w], base.z2[w], base.phi2[w], d.kappa, d.delta[4])
-    k = effective_gain(dl, d.kappa, d.delta[4], base.phi2[w])
+    dl, k = slope_stats(d, base.u5[w], base.z2[w], base.phi2[w], 4)
     q = [10, 50, 90, 99]
-    return {"window_s": window_s, "abs_Delta_percentiles": dict(zip(map(str, q), np.percentile(dl, q).tolist())),
-            "K_percentiles": dict(zip(map(str, q), np.percentile(k, q).tolist())),
+    return {"window_s": window_s,
+            "abs_Delta_percentiles": dict(zip(map(str, q), np.percentile(dl, q).tolist(), strict=True)),
+            "K_percentiles": dict(zip(map(str, q), np.percentile(k, q).tolist(), strict=True)),
             "Phi2_range": [float(base.phi2[w].min()), float(base.phi2[w].max())]}
 
 
@@ -625,29 +660,33 @@ def theta_pm_curves(d: Design, base: Base, taus: np.ndarray, ks: dict) -> dict:
 
 
 def sizing_table(d: Design) -> dict:
-    """ftaqc-lag's omega_i against the rule omega_i ~ c / T_i: T_i = -arg A_i(j omega_i)/omega_i, the effective
-    delay of the channel's actuator at the chosen bandwidth, and the PM of omega_i / s A_i(s)."""
+    """ftaqc-lag's omega_i against the rule omega_i ~ c / T_i. T_act = -arg A(j omega_i)/omega_i is the effective
+    delay of the channel's actuator at the chosen bandwidth (x, y: the closed attitude loop; z and the attitude:
+    the actuator step, the rotor lag and the ZOH) and c_act = omega_i T_act (for omega/s e^{-sT}, PM = 90 deg - c,
+    so c = pi/4 gives 45 deg). pm_deg, wc: the return ratio of the rate loop u = -omega_i z2 at the plant input,
+    with ftaqc-lag's q2 compensation (which takes the actuator filter out of the loop eq. 37 closes); T_eq =
+    (90 deg - PM)/omega_c. Also the slope eq. 37 really has where the cap delta_max binds (|Delta| above
+    Phi2 sqrt((1 - kappa) omega_i delta_max)), at |Delta| = g for z."""
     out = {}
     op_theta = d.ch[4]
+    s = 1j * W_GRID
     for i, name in enumerate(AXES):
         w = d.rate_bw[i]
-        wg = W_GRID
-        s = 1j * wg
         cases = {}
         for label, tau in (("tau=0", 0.0), ("tau=tau_n", d.tau_n), ("tau=60ms", 0.06)):
             if i < 2:
-                a = x_actuator(s, d, op_theta, tau)
-                m = 0.0 * s
+                a, m = x_actuator(s, d, op_theta, tau), 0.0 * s
             else:
-                a = actuator(s, d, tau)
-                m = comp_m(s, d, d.ch[i])
-            # rate loop u = -omega z2 around its actuator, z2 = e2 - m u (ftaqc-lag's q2)
-            loop = w * a / (s * (1.0 - w * m))
-            pm, wc = phase_margin(wg, loop)
-            aw = np.interp(np.log(w), np.log(wg), np.unwrap(np.angle(a)))
-            t_eff = float(-aw / w)
-            cases[label] = {"T_eff_s": t_eff, "c=omega*T": float(w * t_eff), "pm_deg": pm, "wc": wc}
-        out[name] = {"omega": w, **cases}
+                a, m = actuator(s, d, tau), comp_m(s, d, d.ch[i])
+            pm, wc = phase_margin(W_GRID, w * a / (s * (1.0 - w * m)))
+            t_act = float(-np.interp(np.log(w), np.log(W_GRID), np.unwrap(np.angle(a))) / w)
+            cases[label] = {"T_act_s": t_act, "c_act": float(w * t_act), "pm_deg": pm, "wc": wc,
+                            "T_eq_s": float(np.radians(90.0 - pm) / wc)}
+        thr = float(np.sqrt((1.0 - d.kappa) * w * d.delta_max[i]))
+        out[name] = {"omega": w, "delta_max": d.delta_max[i], "cap_binds_above_abs_Delta_over_Phi2": thr, **cases}
+        if name == "z":
+            out[name]["slope_at_abs_Delta_g_Phi2_0.7_and_1.5"] = [
+                float(effective_gain(9.81, d.kappa, d.delta_max[i], p)) for p in (0.7, 1.5)]
     return out
 
 
@@ -657,8 +696,7 @@ def yaw_stats(d: Design, r) -> dict:
     t = r.column("t")
     w = t > d.tc
     u6, z2, p2 = r.column("u6")[w], r.column("z2_psi")[w], r.column("Phi2_psi")[w]
-    dl = invert_eq37(u6, z2, p2, d.kappa, d.delta[5])
-    k = effective_gain(dl, d.kappa, d.delta[5], p2)
+    dl, k = slope_stats(d, u6, z2, p2, 5)
     return {"after_s": d.tc, "abs_Delta_median": float(np.median(dl)), "K_median": float(np.median(k)),
             "abs_u6_median": float(np.median(np.abs(u6))),
             "fraction_abs_u6_below_u_min": float(np.mean(np.abs(u6) < d.u_min)),
@@ -676,12 +714,32 @@ def git_state() -> str:
         return "unknown"
 
 
+def thrust_chatter(r, after_s: float = 1.0) -> dict:
+    """How hard U_1 works: its spread and the time it sits on the thrust clamp (the z loop as a relay)."""
+    t = r.column("t")
+    u1 = r.column("U1")[t > after_s]
+    lo, hi = float(u1.min()), float(u1.max())
+    return {"U1_std": float(u1.std()), "U1_p1": float(np.percentile(u1, 1)), "U1_p99": float(np.percentile(u1, 99)),
+            "fraction_at_clamp": float(np.mean((u1 <= lo + 1e-9) | (u1 >= hi - 1e-9))) if hi > lo else 0.0}
+
+
+def x_loop_limit(d: Design, ops: tuple, times: np.ndarray, mode: str, hi: float = 0.12) -> float | None:
+    """The lag (mode "tau", ideal sensing) or the latency (mode "delay", motion capture) at which the x loop's
+    growth exponent reaches zero."""
+    ox, ot = ops
+    def fun(v):
+        return -(x_growth(d, ox, ot, times, None, v) if mode == "tau" else x_growth(d, ox, ot, times, v))["growth"]
+
+    return solve_root(fun, 0.0, hi, 2e-4, n_scan=25)
+
+
 def run(out: Path, quick: bool = False) -> dict:
     t0 = time.time()
     duration = 20.0
     tau_ms = TAU_GRID_MS[::5] if quick else TAU_GRID_MS
     delay_ms = DELAY_GRID_MS[::5] if quick else DELAY_GRID_MS
     seeds = SEEDS[:1] if quick else SEEDS
+    extra = [] if quick else TAU_EXTRA_MS
     res = {"source": "python scripts/actuator_lag.py" + (" --quick" if quick else ""), "git": git_state(),
            "scenario": SCENARIO, "flight_duration_s": duration, "designs": {}, "flights": {}, "analysis": {},
            "limits": {}}
@@ -692,7 +750,6 @@ def run(out: Path, quick: bool = False) -> dict:
     # ---- (b) flights -----------------------------------------------------------------------------------
     print("flying the lag grid ...", flush=True)
     lag = {c: [flight_record(fly(c, lag_sets(t / 1000.0, duration)), c) for t in tau_ms] for c in CONTROLLERS}
-    extra = [] if quick else TAU_EXTRA_MS
     lag_extra = [flight_record(fly("ftaqc-lag", lag_sets(t / 1000.0, duration)), "ftaqc-lag") for t in extra]
     res["flights"]["lag"] = {"tau_ms": tau_ms, "sets": "plant.motor_tau_s", **lag,
                              "ftaqc-lag_extra": {"tau_ms": extra, "records": lag_extra}}
@@ -709,7 +766,8 @@ def run(out: Path, quick: bool = False) -> dict:
 
     # ---- (a) analysis ----------------------------------------------------------------------------------
     print("analysis ...", flush=True)
-    taus = np.arange(0.0, 0.0605, 0.0025)
+    taus = np.arange(0.0, 0.1255, 0.0025)
+    ds = np.arange(0.0, 0.0605, 0.005)
     ana = res["analysis"]
     for c, d in designs.items():
         r0 = fly(c, lag_sets(0.0, duration))
@@ -726,60 +784,74 @@ def run(out: Path, quick: bool = False) -> dict:
         a["pm_vs_tau"] = {**theta_pm_curves(d, base, taus, ks), "gains": ks,
                           "source": "theta_pm_curves: L = -C A / s^2 at the theta operating point, R1 and R2"}
         preds = [lag_prediction(d, base, t) for t in taus]
-        a["predicted_margin_vs_tau"] = {"tau_s": taus.tolist(), "margin": [p["margin"] for p in preds],
-                                        "peak_e2": [p["peak_e2"] for p in preds], "t_s": [p["t_s"] for p in preds],
-                                        "source": "lag_prediction: e2_0 + (H_tau - H_0) N on theta"}
-        a["predicted_lag_limit_s"] = predicted_lag_limit(d, base, 0.4)
+        a["r2_margin_vs_tau"] = {"tau_s": taus.tolist(), "margin": [p["margin"] for p in preds],
+                                 "peak_e2": [p["peak_e2"] for p in preds], "t_s": [p["t_s"] for p in preds],
+                                 "source": "lag_prediction: e2_0 + (H_tau - H_0) N on theta (R2, linear)"}
+        a["r2_lag_limit_s"] = predicted_lag_limit(d, base, 0.4)
+        a["replay_margin_vs_tau"] = {"tau_s": taus.tolist(), "margin": replay(d, base, taus).tolist(),
+                                     "source": "replay: the theta rate channel with eq. 37 exactly, driven by N(t)"}
+        a["replay_lag_limit_s"] = replay_limit(d, base, 0.4)
         sw = need_swing(base, d.tc)
         a["need_swing"] = {**sw, "source": "need_swing on N = xi_dot - f of the lag-free flight (theta)"}
         a["harmonic_lag_limit_s"] = harmonic_limit(sw, d.kappa)
-        a["R1_pm_at_K50_tau0_deg"] = a["pm_vs_tau"]["R1"]["K50"][0]
-        # x loop against the delay, along the lag-free mocap flight
-        rm = fly(c, delay_sets(0.0, duration))
+        # the x loop along the lag-free flights: against tau (ideal sensing) and against D (mocap)
         times = np.arange(0.05, d.tc + 1e-9, 0.05)
-        ox, ot = operating_points(d, rm, "x", times), operating_points(d, rm, "theta", times)
-        ds = np.arange(0.0, 0.0605, 0.005)
-        rows = [x_growth(d, ox, ot, times, float(D)) for D in ds]
-        a["x_loop_vs_delay"] = {"delay_s": ds.tolist(), "times_s": times.tolist(),
-                                "growth": [rw["growth"] for rw in rows], "pm_min_deg": [rw["pm_min_deg"] for rw in rows],
-                                "pm_end_deg": [rw["pm_end_deg"] for rw in rows],
-                                "sigma_at_delay": {f"{ds[j]:.3f}": rows[j]["sigma"] for j in range(0, len(ds), 2)},
-                                "regime": attitude_regime(d, 0)[0],
-                                "source": "x_growth: frozen-time x loop (mocap chain, closed theta loop) along "
-                                          "the lag-free mocap flight; growth = integral of sigma over [0, T_c]"}
-        g = solve_root(lambda D, d=d, ox=ox, ot=ot, times=times: -x_growth(d, ox, ot, times, D)["growth"], 0.0, 0.2,
-                       1e-4)
-        a["predicted_delay_limit_s"] = g
-        pm_first = next((float(D) for D, rw in zip(ds, rows, strict=True) if rw["pm_min_deg"] <= 0.0), None)
-        a["delay_where_frozen_pm_first_negative_s"] = pm_first
+        ops_i = (operating_points(d, r0, "x", times), operating_points(d, r0, "theta", times))
+        rm = fly(c, delay_sets(0.0, duration))
+        ops_m = (operating_points(d, rm, "x", times), operating_points(d, rm, "theta", times))
+        src = ("x_growth: frozen-time x loop (closed theta loop as its actuator{}) along the lag-free flight; "
+               "growth = integral of sigma over [0, T_c]")
+        for key, grid, ops, mode in (("x_loop_vs_tau", taus[::2], ops_i, "tau"),
+                                     ("x_loop_vs_delay", ds, ops_m, "delay")):
+            rows = [x_growth(d, *ops, times, None, float(v)) if mode == "tau" else x_growth(d, *ops, times, float(v))
+                    for v in grid]
+            a[key] = {"values_s": grid.tolist(), "times_s": times.tolist(), "growth": [rw["growth"] for rw in rows],
+                      "pm_min_deg": [rw["pm_min_deg"] for rw in rows], "pm_end_deg": [rw["pm_end_deg"] for rw in rows],
+                      "regime": attitude_regime(d, 0),
+                      "source": src.format(", ideal sensing" if mode == "tau" else ", motion capture")}
+            a[key]["limit_s"] = x_loop_limit(d, ops, times, mode)
+            a[key]["frozen_pm_first_negative_s"] = next(
+                (float(v) for v, rw in zip(grid, rows, strict=True) if rw["pm_min_deg"] <= 0.0), None)
+        a["thrust_chatter"] = {"ideal": thrust_chatter(r0), "mocap_D0": thrust_chatter(rm),
+                               "mocap_D30ms": thrust_chatter(fly(c, delay_sets(0.03, duration)))}
         ana[c] = a
-        print(f"  {c}: lag limit {a['predicted_lag_limit_s']}, delay limit {g}", flush=True)
-    ana["sizing"] = {**sizing_table(designs["ftaqc-lag"]), "source": "sizing_table (ftaqc-lag, theta loop R1 at "
-                     "omega_theta as the x actuator)"}
+        print(f"  {c}: theta barrier R2 {a['r2_lag_limit_s']}, replay {a['replay_lag_limit_s']}, "
+              f"x loop tau {a['x_loop_vs_tau']['limit_s']}, x loop D {a['x_loop_vs_delay']['limit_s']}", flush=True)
+    ana["sizing"] = {**sizing_table(designs["ftaqc-lag"]), "source": "sizing_table (ftaqc-lag; the theta loop as "
+                     "the x actuator is its rate loop omega_theta)"}
     ana["yaw"] = {c: yaw_stats(designs[c], fly(c, lag_sets(0.0, duration))) for c in CONTROLLERS}
     ana["pm_closed_form_check"] = {"L": "10/(s(1+0.05 s))", "closed_form": pm_integrator_lag(10.0, 0.05),
                                    "numeric": phase_margin(W_GRID, 10.0 / (1j * W_GRID * (1 + 0.05j * W_GRID)))}
 
-    # ---- (c) limits ------------------------------------------------------------------------------------
+    # ---- (c) limits: the predicted limit is the first mechanism to fail -------------------------------
     for c in CONTROLLERS:
+        a = ana[c]
         ml = measured_limit(tau_ms, lag[c])
         if c == "ftaqc-lag" and ml["first_breach_ms"] is None and extra:
             ml = measured_limit(tau_ms + extra, lag[c] + lag_extra)
-        lim = {"lag": {"predicted_s": ana[c]["predicted_lag_limit_s"], "harmonic_s": ana[c]["harmonic_lag_limit_s"],
-                       "measured": ml}}
-        per_seed = {sd: measured_limit(delay_ms, dly[c][str(sd)]) for sd in seeds}
-        lim["delay"] = {"predicted_s": ana[c]["predicted_delay_limit_s"], "measured_per_seed": per_seed}
+        mech = {"theta_rate_barrier_replay": a["replay_lag_limit_s"], "x_loop_stability": a["x_loop_vs_tau"]["limit_s"]}
+        known = {k: v for k, v in mech.items() if v is not None}
+        first = min(known, key=known.get) if known else None
+        lim = {"lag": {"predicted_s": known.get(first), "mechanism": first, "mechanisms_s": mech,
+                       "theta_rate_barrier_R2_linear_s": a["r2_lag_limit_s"],
+                       "theta_rate_barrier_harmonic_s": a["harmonic_lag_limit_s"], "measured": ml}}
+        per_seed = {str(sd): measured_limit(delay_ms, dly[c][str(sd)]) for sd in seeds}
+        lim["delay"] = {"predicted_s": a["x_loop_vs_delay"]["limit_s"], "mechanism": "x_loop_stability",
+                        "measured_per_seed": per_seed}
         if c == "ftaqc-lag":
-            lim["delay_informed"] = {sd: measured_limit(delay_ms, dly["ftaqc-lag-informed"][str(sd)]) for sd in seeds}
-        for key in ("lag",):
-            p, mm = lim[key]["predicted_s"], lim[key]["measured"].get("limit_ms")
+            lim["delay_informed"] = {str(sd): measured_limit(delay_ms, dly["ftaqc-lag-informed"][str(sd)])
+                                     for sd in seeds}
+        mm = ml.get("limit_ms")
+        for key in ("predicted_s", "theta_rate_barrier_R2_linear_s", "theta_rate_barrier_harmonic_s"):
+            p = lim["lag"][key]
             if p is not None and mm is not None:
-                lim[key]["error_pct"] = 100.0 * (1000.0 * p - mm) / mm
-        lims = [v.get("limit_ms") for v in per_seed.values() if v.get("limit_ms") is not None]
-        if lims and lim["delay"]["predicted_s"] is not None:
+                lim["lag"][key[:-2] + "_error_pct"] = 100.0 * (1000.0 * p - mm) / mm
+        lims = [v["limit_ms"] for v in per_seed.values() if v.get("limit_ms") is not None]
+        if lims:
             lim["delay"]["measured_median_ms"] = float(np.median(lims))
-            lim["delay"]["error_pct_vs_median"] = 100.0 * (1000.0 * lim["delay"]["predicted_s"] - np.median(lims)) / \
-                np.median(lims)
+            p = lim["delay"]["predicted_s"]
+            if p is not None:
+                lim["delay"]["error_pct_vs_median"] = 100.0 * (1000.0 * p - np.median(lims)) / np.median(lims)
         res["limits"][c] = lim
     res["wall_time_s"] = time.time() - t0
     return res
@@ -801,9 +873,12 @@ def plot(res: dict, out: Path) -> list[Path]:
 
     colors = {"ftaqc": "tab:red", "ftaqc-lag": "tab:blue"}
     lag = res["flights"]["lag"]
-    fig, (ax, bx) = plt.subplots(2, 1, figsize=(8, 8), sharex=True)
+    fig, (ax, bx, cx) = plt.subplots(3, 1, figsize=(8, 11), sharex=True, gridspec_kw={"height_ratios": [3, 2, 1.3]})
     for c in CONTROLLERS:
         a = res["analysis"][c]
+        xa = a["x_loop_vs_tau"]
+        cx.plot(1000 * np.asarray(xa["values_s"]), xa["growth"], "-", color=colors[c],
+                label=f"{c}: x loop, growth exponent (integral of sigma over [0, T_c])")
         tm = np.asarray(lag["tau_ms"], float)
         recs = lag[c]
         tms, rr = tm, recs
@@ -814,16 +889,22 @@ def plot(res: dict, out: Path) -> list[Path]:
                 label=f"{c}: simulated, min margin (all barriers)")
         ax.plot(tms, _clip([r["theta_rate_margin"] for r in rr]), "-", lw=1, color=colors[c], alpha=0.5,
                 label=f"{c}: simulated, theta rate barrier")
-        p = a["predicted_margin_vs_tau"]
+        p = a["replay_margin_vs_tau"]
         ax.plot(1000 * np.asarray(p["tau_s"]), _clip(p["margin"]), "--", lw=2, color=colors[c],
-                label=f"{c}: predicted (R2 need model), theta rate barrier")
+                label=f"{c}: predicted, theta rate barrier (replay)")
+        if c == "ftaqc":
+            p = a["r2_margin_vs_tau"]
+            ax.plot(1000 * np.asarray(p["tau_s"]), _clip(p["margin"]), ":", lw=2, color=colors[c],
+                    label=f"{c}: predicted, theta rate barrier (R2 linear)")
         lim = res["limits"][c]["lag"]
         if lim["predicted_s"] is not None and lim["predicted_s"] < 0.125:
-            ax.axvline(1000 * lim["predicted_s"], color=colors[c], ls=":", lw=1)
+            ax.axvline(1000 * lim["predicted_s"], color=colors[c], ls="-.", lw=1.2,
+                       label=f"{c}: predicted limit {1000 * lim['predicted_s']:.1f} ms ({lim['mechanism']})")
         pmc = a["pm_vs_tau"]
         for name, v in pmc["R1"].items():
             bx.plot(1000 * np.asarray(pmc["tau_s"]), v, ls="-" if name.startswith("K") else "-.", color=colors[c],
-                    alpha=0.4 if name == "K90" else 0.8, label=f"{c}: R1 (boundary layer), {name} = {pmc['gains'][name]:.3g}/s")
+                    alpha=0.4 if name == "K90" else 0.8,
+                    label=f"{c}: R1 (boundary layer), {name} = {pmc['gains'][name]:.3g}/s")
         bx.plot(1000 * np.asarray(pmc["tau_s"]), pmc["R2"], "--", color=colors[c], label=f"{c}: R2 (-Delta/(1-kappa))")
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set_ylabel("barrier margin (Phi - |z|)/Phi")
@@ -832,9 +913,12 @@ def plot(res: dict, out: Path) -> list[Path]:
     ax.legend(fontsize=7, loc="lower left")
     bx.axhline(0.0, color="k", lw=0.8)
     bx.set_ylim(-100, 100)
-    bx.set_xlabel("rotor lag tau [ms]")
-    bx.set_ylabel("phase margin of the theta rate loop [deg]")
+    bx.set_ylabel("PM, theta rate loop [deg]")
     bx.legend(fontsize=7, loc="lower right")
+    cx.axhline(0.0, color="k", lw=0.8)
+    cx.set_xlabel("rotor lag tau [ms]")
+    cx.set_ylabel("x loop growth")
+    cx.legend(fontsize=7, loc="lower right")
     ax.set_xlim(0, 125)
     fig.tight_layout()
     p1 = out / "margin_vs_tau.png"
@@ -844,7 +928,9 @@ def plot(res: dict, out: Path) -> list[Path]:
     dl = res["flights"]["delay"]
     fig, (ax, bx) = plt.subplots(2, 1, figsize=(8, 8), sharex=True)
     dm = np.asarray(dl["delay_ms"], float)
-    for key, col, lab in (("ftaqc", colors["ftaqc"], "ftaqc"), ("ftaqc-lag", colors["ftaqc-lag"], "ftaqc-lag"),
+    assumed = 1000 * res["designs"]["ftaqc-lag"].get("assumed_sensing_delay_s", 0.0)
+    for key, col, lab in (("ftaqc", colors["ftaqc"], "ftaqc"),
+                          ("ftaqc-lag", colors["ftaqc-lag"], f"ftaqc-lag (preset: assumes {assumed:g} ms)"),
                           ("ftaqc-lag-informed", "tab:green", "ftaqc-lag, told the delay")):
         for j, (sd, recs) in enumerate(dl[key].items()):
             ax.plot(dm, _clip([r["min_margin"] for r in recs]), "o-", ms=3, lw=0.8, color=col, alpha=0.9 - 0.25 * j,
@@ -854,12 +940,12 @@ def plot(res: dict, out: Path) -> list[Path]:
         if p is not None:
             ax.axvline(1000 * p, color=colors[c], ls="--", lw=1.5, label=f"{c}: predicted limit {1000 * p:.1f} ms")
         xa = res["analysis"][c]["x_loop_vs_delay"]
-        bx.plot(1000 * np.asarray(xa["delay_s"]), xa["growth"], "-", color=colors[c],
-                label=f"{c}: growth exponent (integral of sigma over [0, T_c])")
-        bx.plot(1000 * np.asarray(xa["delay_s"]), np.asarray(xa["pm_end_deg"]) / 10.0, ":", color=colors[c],
-                label=f"{c}: x-loop PM at t >= T_c [deg/10]")
-        bx.plot(1000 * np.asarray(xa["delay_s"]), np.asarray(xa["pm_min_deg"]) / 10.0, "-.", color=colors[c],
-                alpha=0.6, label=f"{c}: x-loop frozen PM, worst t [deg/10]")
+        xd = 1000 * np.asarray(xa["values_s"])
+        bx.plot(xd, xa["growth"], "-", color=colors[c], label=f"{c}: growth exponent (integral of sigma over [0, T_c])")
+        bx.plot(xd, np.asarray(xa["pm_end_deg"]) / 10.0, ":", color=colors[c],
+                label=f"{c}: x-loop PM at t = T_c [deg/10]")
+        bx.plot(xd, np.asarray(xa["pm_min_deg"]) / 10.0, "-.", color=colors[c], alpha=0.6,
+                label=f"{c}: x-loop frozen PM, worst t [deg/10]")
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set_ylim(-1.0, 1.0)
     ax.set_ylabel("barrier margin (Phi - |z|)/Phi")

@@ -135,3 +135,9 @@ def test_the_raw_error_is_monitored_beside_the_compensated_one():
     assert res[en.R_VIOL] == 1 and res[en.R_VIOL_RAW] == 1
     assert res[en.R_MIN_MARGIN] == pytest.approx(0.5)
     assert res[en.R_MIN_MARGIN_RAW] == pytest.approx(-0.5)
+
+
+def test_a_rotor_losing_a_fifth_of_its_thrust_keeps_both_barriers():
+    """The rotor-loss preset (rotor 1 at 80 % from 20 s): eq. 32 with the small gamma on the attitude channels
+    learns the constant moment the fault leaves (with Table 2's gamma the flight diverges at 21.3 s)."""
+    assert_clean(fly(["duration_s=26"], scenario="rotor-loss"))
