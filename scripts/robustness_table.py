@@ -50,7 +50,7 @@ FAMILIES = {
         runs=100,
         sets=["duration_s=20", 'sensor.kind="mocap"'],
         vary=["sensor.position_latency_s=uniform:0:0.03"],
-        what="mocap sensing, position latency 0-30 ms (the controllers assume none)",
+        what="mocap sensing, position latency 0-30 ms (ftaqc-lag assumes 5 ms, the paper preset's nominal)",
     ),
     "start-offset": dict(
         scenario="paper",
