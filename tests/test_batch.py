@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 from typer.testing import CliRunner
 
@@ -235,7 +236,8 @@ def test_keep_trajectories(tmp_path: Path) -> None:
         run_dir = tmp_path / "runs" / r["run"].zfill(6)
         doc = json.loads((run_dir / "result.json").read_text())
         assert doc["metrics"]["z"]["mvte"] == float(r["z_mvte"]) and doc["seed"] == int(r["seed"])
-        assert len((run_dir / "trajectory.csv").read_text().splitlines()) == 1 + int(r["samples"])
+        assert pq.read_metadata(run_dir / "trajectory.parquet").num_rows == int(r["samples"])
+        assert doc["trajectory"]["format"] == "parquet"
 
 
 # ---- Dask ---------------------------------------------------------------------------------------------------------

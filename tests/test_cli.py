@@ -4,6 +4,7 @@ process (real exit status, real stderr)."""
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import math
 import os
@@ -83,21 +84,73 @@ def test_run_prints_a_summary_naming_status_and_metrics(short_run):
     assert "result.json" in proc.stdout
 
 
-def test_run_writes_a_trajectory_csv_with_units_and_one_row_per_control_sample(short_run):
+def test_run_writes_a_zstd_parquet_trajectory_with_units_and_one_row_per_control_sample(short_run):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from blfquad.simulation.result import log_columns
+
     _, out = short_run
+    path = out / "trajectory.parquet"
+    assert not (out / "trajectory.csv").exists()
+    schema = pq.read_schema(path)
+    assert [(f.name, f.metadata) for f in schema] == [(n, {b"unit": u.encode()}) for n, u in log_columns()]
+    assert all(f.type == pa.float64() for f in schema)
+    meta = pq.ParquetFile(path).metadata
+    codecs = {meta.row_group(g).column(j).compression for g in range(meta.num_row_groups) for j in range(83)}
+    assert codecs == {"ZSTD"}
+    table = pq.read_table(path)
+    names = table.column_names
+    assert len(set(names)) == len(names) == 83
+    assert {"t", "x", "y", "z", "phi", "theta", "psi", "x_ref", "f1_limited"} <= set(names)
+    doc = json.loads((out / "result.json").read_text())
+    n = round(doc["duration_s"] / doc["control_dt_s"])
+    assert table.num_rows == n == 3000
+    t = table.column("t").to_numpy()
+    np.testing.assert_allclose(t, np.arange(n) * doc["control_dt_s"], atol=1e-12)
+    np.testing.assert_allclose([table.column(c)[0].as_py() for c in ("x", "y", "z")], [0.0, 1.5, 2.0])
+    sha = hashlib.sha256(path.read_bytes()).hexdigest()
+    assert doc["trajectory"] == {"file": "trajectory.parquet", "format": "parquet", "rows": n, "log_every": 1,
+                                 "sha256": sha}  # fmt: skip
+
+
+def test_run_format_csv_writes_a_csv_with_units_in_the_header(tmp_path):
+    proc = blfquad("run", "paper", "-c", "pid", "--out", "o", "--set", "duration_s=0.5", "--format", "csv",
+                   cwd=tmp_path)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    out = tmp_path / "o"
+    assert sorted(p.name for p in out.iterdir()) == ["result.json", "trajectory.csv"]
     header, data = read_csv(out / "trajectory.csv")
     bad = [h for h in header if not HEADER_CELL.match(h)]
     assert not bad, bad
     names = [h.split(" [")[0] for h in header]
-    assert len(set(names)) == len(names)
-    assert {"t", "x", "y", "z", "phi", "theta", "psi", "x_ref", "f1_limited"} <= set(names)
-    doc = json.loads((out / "result.json").read_text())
-    n = round(doc["duration_s"] / doc["control_dt_s"])
-    assert data.shape == (n, len(header)) == (3000, len(header))
-    t = data[:, names.index("t")]
-    np.testing.assert_allclose(t, np.arange(n) * doc["control_dt_s"], atol=1e-12)
-    np.testing.assert_allclose(data[0, [names.index(c) for c in ("x", "y", "z")]], [0.0, 1.5, 2.0])
     assert header[names.index("x")] == "x [m]" and header[names.index("t")] == "t [s]"
+    assert data.shape == (500, 83)
+    doc = json.loads((out / "result.json").read_text())
+    assert doc["trajectory"]["file"] == "trajectory.csv" and doc["trajectory"]["format"] == "csv"
+
+
+def test_run_log_every_decimates_the_trajectory_not_the_metrics(short_run, tmp_path):
+    _, full = short_run
+    flight = ("run", "paper", "--controller", "pid", "--set", "duration_s=3", "--seed", "3")  # short_run's
+    proc = blfquad(*flight, "--out", "o", "--format", "npz", "--log-every", "7", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    out = tmp_path / "o"
+    doc, ref = (json.loads((d / "result.json").read_text()) for d in (out, full))
+    for key in ("metrics", "constraints", "quantizer", "samples", "status", "events"):
+        assert doc[key] == ref[key], key
+    assert doc["trajectory"]["log_every"] == 7 and doc["trajectory"]["rows"] == 429  # ceil(3000 / 7)
+    with np.load(out / "trajectory.npz") as f:
+        assert list(f["columns"][:4]) == ["t", "x", "y", "z"] and list(f["units"][:2]) == ["s", "m"]
+        np.testing.assert_allclose(f["t"], np.arange(0, 3000, 7) * 1e-3, atol=1e-12)
+        every = pq_column(full / "trajectory.parquet", "x")[::7]
+        np.testing.assert_array_equal(f["x"], every)
+
+
+def pq_column(path: Path, name: str) -> np.ndarray:
+    import pyarrow.parquet as pq
+
+    return pq.read_table(path, columns=[name]).column(name).to_numpy()
 
 
 def test_run_reports_flight_time_and_total_time_separately(short_run):
@@ -113,7 +166,7 @@ def test_run_strict_exits_1_when_the_status_is_not_ok_and_still_writes_the_files
     proc = blfquad(*args, "--out", "strict", "--strict", cwd=tmp_path)
     assert proc.returncode == 1, (proc.stdout, proc.stderr)
     doc = json.loads((tmp_path / "strict" / "result.json").read_text())
-    assert doc["status"] != "ok" and (tmp_path / "strict" / "trajectory.csv").exists()
+    assert doc["status"] != "ok" and (tmp_path / "strict" / "trajectory.parquet").exists()
     assert f"status {doc['status']}" in proc.stderr and "--strict" in proc.stderr
     assert "Traceback" not in proc.stdout + proc.stderr
     plain = blfquad(*args, "--out", "plain", cwd=tmp_path)  # without --strict: the run finished, exit 0
@@ -132,17 +185,17 @@ def test_run_without_mat_writes_no_mat_file(short_run):
     assert not (out / "trajectory.mat").exists()
 
 
-def test_run_with_mat_writes_a_loadable_mat_with_the_csv_columns(tmp_path):
+def test_run_with_mat_writes_a_loadable_mat_with_the_trajectory_columns(tmp_path):
+    import pyarrow.parquet as pq
     import scipy.io
 
     proc = blfquad("run", "paper", "-c", "pid", "--out", "o", "--set", "duration_s=0.5", "--mat", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    header, data = read_csv(tmp_path / "o" / "trajectory.csv")
+    table = pq.read_table(tmp_path / "o" / "trajectory.parquet")
     mat = scipy.io.loadmat(tmp_path / "o" / "trajectory.mat")
-    for j, cell in enumerate(header):
-        name = cell.split(" [")[0]
+    for name in table.column_names:
         assert name in mat, name
-        np.testing.assert_array_equal(np.ravel(mat[name]), data[:, j])
+        np.testing.assert_array_equal(np.ravel(mat[name]), table.column(name).to_numpy())
 
 
 def test_output_files_get_the_usual_permissions_of_new_files(short_run, tmp_path):
@@ -268,10 +321,13 @@ BAD = [
     (["run", "paper", "--controller", "nope"], "nope"),
     (["run", "paper", "--out", "a_file"], "a_file"),
     (["run", "paper", "--seed", "-1"], "--seed"),
+    (["run", "paper", "--format", "hdf5"], "--format"),
+    (["run", "paper", "--log-every", "0"], "--log-every"),
 ]
 BAD_IDS = [
     "unknown-key", "bad-value", "bad-literal", "set-without-equals", "set-not-toml", "nan", "dt-not-multiple",
     "unknown-preset", "missing-file", "malformed-file", "unknown-controller", "out-is-a-file", "negative-seed",
+    "unknown-format", "log-every-0",
 ]  # fmt: skip
 
 
@@ -316,6 +372,7 @@ USAGE = [
     (["run", "paper", "--strict", "yes"], "--strict"),
     (["batch", "paper", "--resume", "1"], "--resume"),
     (["run", "paper", "--seed", "abc"], "--seed"),
+    (["run", "paper", "--log-every", "x"], "--log-every"),
     (["run", "paper", "--seed=abc"], "--seed"),
     (["batch", "paper", "--runs", "many"], "--runs"),
     (["run", "paper", "--bogus"], "--bogus"),
@@ -324,7 +381,8 @@ USAGE = [
     (["fly", "paper"], "fly"),
 ]
 USAGE_IDS = [
-    "flag-given-true", "flag-given-false", "strict-given-yes", "resume-given-1", "int-not-int", "int-equals-not-int",
+    "flag-given-true", "flag-given-false", "strict-given-yes", "resume-given-1", "int-not-int", "log-every-not-int",
+    "int-equals-not-int",
     "runs-not-int", "unknown-option", "option-without-value", "missing-scenario", "unknown-command",
 ]  # fmt: skip
 

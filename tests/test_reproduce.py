@@ -27,7 +27,7 @@ def test_every_file_is_written(reproduced):
     for name in ["table3.json", "table3.md", *FIGS]:
         assert (out / name).stat().st_size > 0, name
     for c in CONTROLLERS:
-        assert (out / c / "result.json").exists() and (out / c / "trajectory.csv").exists()
+        assert (out / c / "result.json").exists() and (out / c / "trajectory.parquet").exists()
 
 
 def test_table3_measured_values_equal_each_runs_result_json(reproduced):

@@ -291,8 +291,10 @@ def test_rotorpy_result_files_have_the_native_layout(tmp_path):
     dr = json.loads((tmp_path / "r" / "result.json").read_text())
     assert set(dr) == set(dn) | {"backend", "rotorpy"} and dr["backend"] == "rotorpy"
     assert dr["rotorpy"]["control_abstraction"] == "cmd_motor_speeds"
-    head = [(tmp_path / d / "trajectory.csv").read_text().splitlines()[0] for d in ("n", "r")]
-    assert head[0] == head[1]
+    import pyarrow.parquet as pq
+
+    schemas = [pq.read_schema(tmp_path / d / "trajectory.parquet") for d in ("n", "r")]
+    assert schemas[0].equals(schemas[1], check_metadata=True)  # names, types and units
     assert rp.log.shape == nat.log.shape and rp.samples == nat.samples == 50
 
 
@@ -306,7 +308,7 @@ def test_crosscheck_cli_writes_both_runs_the_table_and_the_overlay(tmp_path):
     res = CliRunner().invoke(app, args + ["--set", "duration_s=0.5", "--set", "control_dt_s=0.005"])
     assert res.exit_code == 0, res.output
     assert "native MVTE" in res.output and "rotorpy RMSVTE" in res.output
-    for f in ("native/result.json", "native/trajectory.csv", "rotorpy/result.json", "crosscheck.png"):
+    for f in ("native/result.json", "native/trajectory.parquet", "rotorpy/result.json", "crosscheck.png"):
         assert (tmp_path / "cc" / f).stat().st_size > 0, f
     doc = json.loads((tmp_path / "cc" / "crosscheck.json").read_text())
     assert doc["runs"]["native"]["status"] == doc["runs"]["rotorpy"]["status"] == "ok"

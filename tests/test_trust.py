@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import signal
@@ -14,6 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
+import blfquad
 from blfquad.cli import app
 from blfquad.scenarios.loader import ConfigError, build_config
 
@@ -35,7 +37,17 @@ def test_same_config_and_seed_give_byte_identical_files(tmp_path):
     a, b = (json.loads((o / "result.json").read_text()) for o in outs)
     a.pop("wall_time_s"), b.pop("wall_time_s")
     assert a == b
-    assert (outs[0] / "trajectory.csv").read_bytes() == (outs[1] / "trajectory.csv").read_bytes()
+    assert (outs[0] / "trajectory.parquet").read_bytes() == (outs[1] / "trajectory.parquet").read_bytes()
+
+
+def sha256(path):
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def trajectory_rows(path):
+    import pyarrow.parquet as pq
+
+    return pq.read_metadata(path).num_rows
 
 
 def test_a_run_killed_at_any_instant_leaves_old_or_complete_files(tmp_path):
@@ -43,7 +55,8 @@ def test_a_run_killed_at_any_instant_leaves_old_or_complete_files(tmp_path):
     first = _run(["paper", "-c", "pid", "--out", str(out), "--set", "duration_s=2"], tmp_path)
     assert first.returncode == 0
     old = (out / "result.json").read_bytes()
-    old_csv_rows = (out / "trajectory.csv").read_text().count("\n")
+    traj = out / "trajectory.parquet"
+    old_rows = trajectory_rows(traj)
     for delay in (0.5, 1.5, 2.5, 3.5, 4.5):
         proc = subprocess.Popen(RUN + ["paper", "-c", "pid", "--out", str(out), "--set", "duration_s=8"],
                                 cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -52,12 +65,58 @@ def test_a_run_killed_at_any_instant_leaves_old_or_complete_files(tmp_path):
         proc.wait()
         data = (out / "result.json").read_bytes()
         assert data == old or json.loads(data)["samples"] == 8000
-        rows = (out / "trajectory.csv").read_text().count("\n")
-        assert rows in (old_csv_rows, 8001)
-        if data != old:
-            old, old_csv_rows = data, rows
-    leftovers = [p for p in os.listdir(out) if p.endswith(".tmp")]
-    assert len(leftovers) <= 5  # a killed writer may leave its own temp file, never a half result.json
+        rows = trajectory_rows(traj)
+        assert rows in (old_rows, 8000)
+        if data != old:  # a new result.json: its trajectory is in place, the very one it was written with
+            assert json.loads(data)["trajectory"]["sha256"] == sha256(traj) and rows == 8000
+            old, old_rows = data, rows
+        assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == [
+            "result.json", "trajectory.parquet"]  # fmt: skip
+    assert not [p for p in os.listdir(out) if p.endswith(".tmp")]  # no half file beside the pair
+    again = _run(["paper", "-c", "pid", "--out", str(out), "--set", "duration_s=1"], tmp_path)
+    assert again.returncode == 0
+    assert sorted(os.listdir(out)) == ["result.json", "trajectory.parquet"]  # killed writers' folders removed
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_during_the_trajectory_write_leaves_the_old_pair(tmp_path, signum):
+    out = tmp_path / "out"
+    first = _run(["paper", "-c", "pid", "--out", str(out), "--set", "duration_s=2"], tmp_path)
+    assert first.returncode == 0, first.stderr
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    stamp = (out / "result.json").stat().st_mtime_ns
+    proc = subprocess.Popen(RUN + ["paper", "-c", "pid", "--out", str(out), "--set", "duration_s=60", "--format",
+                                   "csv"], cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)  # fmt: skip
+    deadline = time.monotonic() + 240
+    while proc.poll() is None and time.monotonic() < deadline:  # the write has begun: anything new in the folder
+        if set(os.listdir(out)) != set(before) or (out / "result.json").stat().st_mtime_ns != stamp:
+            break
+        time.sleep(0.005)
+    time.sleep(0.2)  # well inside the trajectory's encoding (a 60-s CSV takes seconds)
+    assert proc.poll() is None, "the run ended before it could be stopped"
+    proc.send_signal(signum)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode != 0 and "Traceback" not in err.decode()
+    if signum == signal.SIGTERM:
+        assert proc.returncode == -signal.SIGTERM  # still ended by the signal, after removing its temporary folder
+    after = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert after == before  # the old result.json beside the old trajectory, nothing else: no temporary folder
+
+
+def test_an_unlogged_write_removes_the_trajectory_of_an_earlier_run(tmp_path):
+    from blfquad.simulation.result import Result
+
+    logged = blfquad.simulate("paper", "pid", sets=["duration_s=0.1"])
+    logged.write(tmp_path, mat=True)
+    assert sorted(os.listdir(tmp_path)) == ["result.json", "trajectory.mat", "trajectory.parquet"]
+    logged.write(tmp_path, format="csv")  # another format: the parquet and the .mat of the earlier write go
+    assert sorted(os.listdir(tmp_path)) == ["result.json", "trajectory.csv"]
+    unlogged = blfquad.simulate("paper", "pid", sets=["duration_s=0.2"], log=False)
+    assert unlogged.write(tmp_path) == [tmp_path / "result.json"]
+    assert os.listdir(tmp_path) == ["result.json"]
+    doc = json.loads((tmp_path / "result.json").read_text())
+    assert doc["trajectory"] is None and doc["samples"] == 200
+    assert Result.load(tmp_path).log.shape[0] == 0
 
 
 def test_toml_is_data_not_code(tmp_path):

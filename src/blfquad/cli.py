@@ -178,13 +178,24 @@ def run(
     strict: Annotated[
         bool, typer.Option("--strict", help="exit 1 when the run's status is not ok (the files are still written)")
     ] = False,
+    format_: Annotated[
+        str, typer.Option("--format", help="trajectory file: parquet (zstd, units in the schema), csv or npz")
+    ] = "parquet",
+    log_every: Annotated[
+        int, typer.Option("--log-every", help="write every N-th control sample of the trajectory (metrics: all)")
+    ] = 1,
 ) -> None:
-    """Fly one scenario; write DIR/result.json and DIR/trajectory.csv; print a summary."""
+    """Fly one scenario; write DIR/result.json and DIR/trajectory.parquet (or --format); print a summary."""
+    from blfquad.simulation.result import FORMATS
     from blfquad.simulation.runner import check_log_size, resolve, simulate
 
     t_start = time.perf_counter()
     if seed is not None and seed < 0:
         fail(f"--seed: must be >= 0, got {seed}")
+    if format_ not in FORMATS:
+        fail(f"--format: one of {', '.join(FORMATS)}, got {format_!r}")
+    if log_every < 1:
+        fail(f"--log-every: must be >= 1 (every N-th control sample), got {log_every}")
     out_path = out or Path("blfquad-out") / "run"
     check_out_path(out_path)
     try:
@@ -198,7 +209,7 @@ def run(
             res = simulate(scenario, controller, sets=set_ or [], seed=seed)
     except ConfigError as exc:
         fail(str(exc))
-    paths = res.write(out_dir, mat=mat)
+    paths = res.write(out_dir, mat=mat, format=format_, log_every=log_every)
     console.print(
         metrics_table(f"{res.scenario} / {res.controller} (MVTE, RMSVTE as in Table 3)", {res.controller: res.metrics})
     )
@@ -326,7 +337,7 @@ def batch(
     resume: Annotated[bool, typer.Option("--resume", help="complete an interrupted batch in --out")] = False,
     set_: Annotated[list[str] | None, typer.Option("--set", help="KEY=VALUE override of the scenario")] = None,
     keep_trajectories: Annotated[
-        bool, typer.Option("--keep-trajectories", help="also write DIR/runs/<run>/ result.json + trajectory.csv")
+        bool, typer.Option("--keep-trajectories", help="also write DIR/runs/<run>/ result.json + trajectory.parquet")
     ] = False,
     chunk_size: Annotated[int, typer.Option(help="runs per compiled call / Dask task")] = 256,
 ) -> None:
@@ -402,7 +413,7 @@ def crosscheck(
     seed: Annotated[int | None, typer.Option(help="random seed")] = None,
 ) -> None:
     """Fly SCENARIO on the native plant and on RotorPy (needs the rotorpy extra); print the metrics side by side;
-    write DIR/native/ and DIR/rotorpy/ (result.json, trajectory.csv), DIR/crosscheck.json and DIR/crosscheck.png."""
+    write DIR/native/ and DIR/rotorpy/ (result.json, trajectory.parquet), DIR/crosscheck.json and DIR/crosscheck.png."""
     from blfquad.analysis.crosscheck import BACKENDS, check_inputs
     from blfquad.analysis.crosscheck import crosscheck as run_crosscheck
 

@@ -4,7 +4,7 @@
 The native run is the scenario as it stands, except that for RotorPy's hummingbird and crazyflie the native
 plant takes that vehicle's eq.-1 equivalent (``rotorpy_backend.native_equivalent_sets``; the QDrone set is
 built from the native plant's own Table 1 values). ``--set`` overrides apply to both runs and win over those.
-Writes DIR/native/ and DIR/rotorpy/ (result.json, trajectory.csv), DIR/crosscheck.json and DIR/crosscheck.png.
+Writes DIR/native/ and DIR/rotorpy/ (result.json, trajectory.parquet), DIR/crosscheck.json and DIR/crosscheck.png.
 """
 
 from __future__ import annotations

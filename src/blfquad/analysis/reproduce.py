@@ -2,7 +2,7 @@
 
 Flies the ``paper`` preset with ``ftaqc`` (the proposed scheme) and ``fls-pid`` (the paper's baseline), and
 ``ftaqc-lag``, ``pid`` and ``se3`` for context, then writes table3.json, table3.md, fig02.png, fig05.png ..
-fig12.png and each run's result.json and trajectory.csv in a subfolder. The same five controllers then fly the
+fig12.png and each run's result.json and trajectory.parquet in a subfolder. The same five controllers then fly the
 comparison on ``hardware-like`` and on both tuned presets (:data:`COMPARISONS`), with wins/8 for each.
 """
 

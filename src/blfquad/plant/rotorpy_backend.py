@@ -1,6 +1,6 @@
 """The RotorPy plant backend (``plant.backend = "rotorpy"``): blfquad's compiled controllers flown against
 RotorPy's ``Multirotor`` (an independent simulator: quaternion rigid body, rotor-speed dynamics, rotor and
-frame drag, wind), with the native backend's metrics, log layout, result.json and trajectory.csv.
+frame drag, wind), with the native backend's metrics, log layout, result.json and trajectory file.
 
 One control sample k (t_k = k h, h = ``control_dt_s``):
 

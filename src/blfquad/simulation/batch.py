@@ -766,7 +766,7 @@ def fly(
 
 def _fly_logged(builder: RunBuilder, chunk: Chunk, out_dir: Path) -> None:
     """``--keep-trajectories``: each run through the same engine call with its full log, then written to
-    DIR/runs/NNNNNN/ (result.json, trajectory.csv) and dropped, so memory holds one log at a time. Writing a
+    DIR/runs/NNNNNN/ (result.json, trajectory.parquet) and dropped, so memory holds one log at a time. Writing a
     trajectory costs far more than flying it, so this path is not parallel."""
     from blfquad import __version__
     from blfquad.simulation.result import Result

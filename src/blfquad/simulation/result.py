@@ -1,12 +1,21 @@
-"""The result of one flight: arrays, metrics, status; writes result.json, trajectory.csv and .mat."""
+"""The result of one flight: arrays, metrics, status; writes and loads result.json with its trajectory
+(Parquet by default, CSV or npz; .mat)."""
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import hashlib
 import io
 import json
 import os
+import re
+import shutil
+import signal
 import tempfile
+import threading
+import zipfile
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -80,9 +89,259 @@ def atomic_write(path: Path, data: bytes) -> None:
         raise
 
 
+FORMATS = ("parquet", "csv", "npz")
+TRAJECTORY_FILES = {f: f"trajectory.{f}" for f in FORMATS}
+MAT_FILE = "trajectory.mat"
+TMP_PREFIX = ".tmp-"
+# zstd over byte-stream-split doubles, no dictionary (float signals rarely repeat): 60 s of flight, 60,000 x 83,
+# in 0.15-0.3 s and 21 MB, where pyarrow's defaults take 1 s and 32 MB (benchmarks/bench_write.py)
+PARQUET_OPTIONS: dict[str, Any] = {
+    "compression": "zstd",
+    "compression_level": 1,
+    "use_dictionary": False,
+    "use_byte_stream_split": True,
+}
+
+
+def trajectory_bytes(rows: np.ndarray, format: str) -> bytes | memoryview:
+    """The trajectory file's content: ``rows`` (one per logged sample, columns :func:`log_columns`) as
+
+    - ``parquet``: float64 columns named as :func:`log_columns`, each with its unit in the field metadata
+      (``unit``) and all of them in the file metadata (``units``, JSON), zstd-compressed;
+    - ``csv``: a header row ``name [unit]``, every value as Python's repr (exact);
+    - ``npz``: one array per column (``np.load(f)["x"]``) and ``columns``, ``units`` (strings), uncompressed.
+    """
+    cols = log_columns()
+    if format == "csv":
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow([f"{n} [{u}]" for n, u in cols])
+        for row in rows:
+            w.writerow([repr(float(v)) for v in row])
+        return buf.getvalue().encode()
+    signals = np.ascontiguousarray(rows.T, dtype=np.float64)  # one contiguous row per column
+    if format == "parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        fields = [pa.field(n, pa.float64(), nullable=False, metadata={"unit": u}) for n, u in cols]
+        schema = pa.schema(fields, metadata={"units": json.dumps(dict(cols))})
+        table = pa.Table.from_arrays([pa.array(s) for s in signals], schema=schema)
+        sink = pa.BufferOutputStream()
+        pq.write_table(table, sink, **PARQUET_OPTIONS)
+        return memoryview(sink.getvalue())
+    if format == "npz":
+        buf = io.BytesIO()
+        arrays = {n: signals[j] for j, (n, _) in enumerate(cols)}
+        arrays["columns"] = np.array([n for n, _ in cols])
+        arrays["units"] = np.array([u for _, u in cols])
+        with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
+            for name, arr in arrays.items():
+                entry = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))  # same bytes every time
+                with zf.open(entry, "w", force_zip64=True) as fh:
+                    np.lib.format.write_array(fh, arr, allow_pickle=False)
+        return buf.getvalue()
+    raise ValueError(f"format: one of {', '.join(FORMATS)}, got {format!r}")
+
+
+def trajectory_mat(rows: np.ndarray) -> bytes:
+    """trajectory.mat (MATLAB): one variable per column, ``units`` beside them."""
+    import scipy.io
+
+    buf = io.BytesIO()
+    data: dict[str, Any] = {n: rows[:, j] for j, (n, _) in enumerate(log_columns())}
+    data["units"] = np.array([u for _, u in log_columns()], dtype=object)
+    scipy.io.savemat(buf, data, do_compression=True)
+    return buf.getvalue()
+
+
+def read_trajectory(data: bytes, format: str) -> np.ndarray:
+    """The log array (columns :func:`log_columns`) of a trajectory file's content, any format, any version:
+    columns are matched by name; one the file lacks is NaN, one this version does not log is dropped."""
+    if format == "parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pq.read_table(pa.BufferReader(data))
+        names = table.column_names
+        signals = [table.column(j).to_numpy() for j in range(table.num_columns)]
+        n = table.num_rows
+    elif format == "npz":
+        with np.load(io.BytesIO(data), allow_pickle=False) as f:
+            names = [str(c) for c in f["columns"]]
+            signals = [f[c] for c in names]
+        n = signals[0].shape[0] if signals else 0
+    elif format == "csv":
+        head, _, body = data.decode("utf-8").partition("\n")
+        names = [cell.split(" [", 1)[0] for cell in next(csv.reader([head]), [])]  # "x [m]" -> "x"
+        if body.strip():
+            values = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2)
+        else:
+            values = np.zeros((0, len(names)))
+        signals = list(values.T)
+        n = values.shape[0]
+    else:
+        raise ValueError(f"format: one of {', '.join(FORMATS)}, got {format!r}")
+    log = np.full((n, en.L_SIZE), np.nan)
+    index = {name: j for j, (name, _) in enumerate(log_columns())}
+    for name, values in zip(names, signals, strict=True):
+        if name in index:
+            log[:, index[name]] = values
+    return log
+
+
+DOC_KEYS = frozenset(
+    "version scenario controller seed duration_s plant_dt_s control_dt_s status status_time_s status_detail metrics "
+    "constraints quantizer rotor_saturated_samples events samples trajectory wall_time_s config".split()
+)  # result.json's own fields; any other is an ``extra`` (a backend's notes)
+
+
+def summary_from_doc(doc: dict[str, Any]) -> np.ndarray:
+    """The summary vector (``R_*``) that gives result.json's status, metrics, constraints and events back."""
+    s = en.new_summary()
+    dt = float(doc["control_dt_s"])
+
+    def sample(t: float | None) -> float:
+        return -1.0 if t is None else float(round(t / dt))
+
+    status = {name: code for code, name in STATUS_NAMES.items()}[doc["status"]]
+    s[en.R_STATUS] = status
+    n = int(doc["samples"])
+    s[en.R_SAMPLES] = n
+    if status == en.STATUS_DIVERGED:
+        s[en.R_STATUS_K] = sample(doc["status_time_s"])
+        s[en.R_WHY] = {why: code for code, why in WHY_NAMES.items()}.get(doc.get("status_detail"), en.WHY_NONE)
+    for i, a in enumerate(AXES):
+        m = doc["metrics"][a]
+        s[en.R_MAXE + i] = m["mvte"]
+        s[en.R_SSE + i] = _sum_of_squares(float(m["rmsvte"]), max(float(n), 1.0))
+    c = doc["constraints"]
+    s[en.R_VIOL] = c["violations"]
+    s[en.R_VIOL_RAW] = c.get("violations_raw", 0)
+    for key, slot in (("min_margin", en.R_MIN_MARGIN), ("min_margin_raw", en.R_MIN_MARGIN_RAW)):
+        if c.get(key) is not None:
+            s[slot] = c[key]
+    s[en.R_FIRST_VIOL_K] = sample(c.get("first_violation_time_s"))
+    if c.get("first_violation_channel") is not None:
+        s[en.R_VIOL_CH] = AXES.index(c["first_violation_channel"])
+    s[en.R_SAT] = doc.get("rotor_saturated_samples", 0)
+    limit = doc.get("events", {}).get("rotor_limit")
+    if limit:
+        s[en.R_SAT_K] = sample(limit["first_time_s"])
+        s[en.R_SAT_ROTOR] = limit["first_rotor"] - 1
+    return s
+
+
+def _sum_of_squares(rms: float, n: float) -> float:
+    """The sum whose sqrt(sum / n) is ``rms`` to the last bit (the sqrt is monotonic: step until it is)."""
+    total = rms * rms * n
+    for _ in range(64):
+        got = float(np.sqrt(total / n))
+        if got == rms:
+            break
+        total = float(np.nextafter(total, np.inf if got < rms else -np.inf))
+    return total
+
+
+def _write_synced(path: Path, data: bytes | memoryview) -> None:
+    with open(path, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def _fsync_folder(folder: Path) -> None:
+    """Make the renames in ``folder`` durable (POSIX; a no-op where a folder cannot be opened)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _remove_abandoned_temp_folders(folder: Path) -> None:
+    """Remove the ``.tmp-<pid>-*`` folders of writers that were killed outright (SIGKILL, power loss): those
+    whose process is gone. POSIX only (elsewhere os.kill(pid, 0) is no probe)."""
+    if os.name != "posix":
+        return
+    for entry in folder.glob(f"{TMP_PREFIX}*"):
+        found = re.fullmatch(rf"{re.escape(TMP_PREFIX)}(\d+)-.*", entry.name)
+        if not found or not entry.is_dir() or int(found.group(1)) == os.getpid():
+            continue
+        try:
+            os.kill(int(found.group(1)), 0)
+        except ProcessLookupError:
+            shutil.rmtree(entry, ignore_errors=True)
+        except OSError:
+            pass  # alive (another user's) or unknowable: leave it
+
+
+class _Signalled(BaseException):
+    """SIGTERM during a write, turned into an exception so that the temporary folder is removed first."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+class _SignalGuard:
+    """SIGINT and SIGTERM during :meth:`Result.write`, where their handlers are Python's defaults (main thread):
+    while the files are encoded, they stop the write at once (KeyboardInterrupt; SIGTERM is delivered again once
+    the temporary folder is gone, so the process still ends by it); inside :meth:`held` (the moves into place)
+    they wait until the block is done."""
+
+    def __init__(self) -> None:
+        self.saved: dict[int, Any] = {}
+        self.holding = False
+        self.pending: int | None = None
+
+    def __enter__(self) -> _SignalGuard:
+        if threading.current_thread() is threading.main_thread():
+            for signum, default in ((signal.SIGINT, signal.default_int_handler), (signal.SIGTERM, signal.SIG_DFL)):
+                if signal.getsignal(signum) is default:
+                    self.saved[signum] = default
+                    signal.signal(signum, self._handle)
+        return self
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.holding:
+            self.pending = signum
+            return
+        self._stop(signum)
+
+    @staticmethod
+    def _stop(signum: int) -> None:
+        if signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        raise _Signalled(signum)
+
+    @contextlib.contextmanager
+    def held(self) -> Iterator[None]:
+        self.holding = True
+        try:
+            yield
+        finally:
+            self.holding = False
+        if self.pending is not None:
+            self._stop(self.pending)
+
+    def __exit__(self, kind, exc, tb) -> None:
+        for signum, handler in self.saved.items():
+            signal.signal(signum, handler)
+        if isinstance(exc, _Signalled):
+            os.kill(os.getpid(), exc.signum)  # the default action, now that the files are clean
+            raise SystemExit(128 + exc.signum) from None
+
+
 @dataclass
 class Result:
-    """One flight. ``log`` has one row per control sample (columns: :func:`log_columns`)."""
+    """One flight. ``log`` has one row per control sample (columns: :func:`log_columns`); one loaded from a
+    trajectory written with ``log_every=N`` has every N-th (``log_every``)."""
 
     scenario: str
     controller: str
@@ -93,6 +352,7 @@ class Result:
     wall_time_s: float
     version: str
     extra: dict[str, Any] = field(default_factory=dict)
+    log_every: int = 1  # control samples between two rows of ``log``
 
     # ---- status --------------------------------------------------------------------------------------------
     @property
@@ -183,8 +443,9 @@ class Result:
     def samples(self) -> int:
         return int(self.summary[en.R_SAMPLES])
 
-    def to_dict(self) -> dict[str, Any]:
-        """The result.json document (design.md schema, plus a few extra fields)."""
+    def to_dict(self, trajectory: dict[str, Any] | None = None) -> dict[str, Any]:
+        """The result.json document (design.md schema, plus a few extra fields); ``trajectory`` names the
+        trajectory file written beside it (file, format, rows, log_every, sha256), None when there is none."""
         return {
             "version": self.version,
             "scenario": self.scenario,
@@ -202,6 +463,7 @@ class Result:
             "rotor_saturated_samples": int(self.summary[en.R_SAT]),
             "events": self.events,
             "samples": self.samples,
+            "trajectory": trajectory,
             "wall_time_s": self.wall_time_s,
             **self.extra,
             "config": self.config,
@@ -209,32 +471,107 @@ class Result:
 
     # ---- files ---------------------------------------------------------------------------------------------
     def trajectory_csv(self) -> bytes:
-        buf = io.StringIO()
-        w = csv.writer(buf, lineterminator="\n")
-        w.writerow([f"{n} [{u}]" for n, u in log_columns()])
-        for row in self.log[: self.samples]:
-            w.writerow([repr(float(v)) for v in row])
-        return buf.getvalue().encode()
+        """The trajectory as CSV (one header row ``name [unit]``, every value as Python's repr: exact)."""
+        return trajectory_bytes(self.log[: self.samples], "csv")
 
-    def write(self, out_dir: str | Path, mat: bool = False) -> list[Path]:
-        """Write result.json and trajectory.csv (and trajectory.mat) atomically into out_dir."""
+    def write(self, out_dir: str | Path, mat: bool = False, format: str = "parquet", log_every: int = 1) -> list[Path]:
+        """Write result.json and the trajectory (``trajectory.parquet``, ``.csv`` or ``.npz``; and trajectory.mat
+        with ``mat=True``) into out_dir as one unit; returns their paths, result.json first.
+
+        ``log_every=N`` keeps every N-th row of the log, the first one included (the metrics in result.json are
+        the engine's, over every sample). Every file is written and fsynced in a temporary folder
+        ``out_dir/.tmp-<pid>-*/``, then moved into place by ``os.replace``: the trajectory files first, then any
+        trajectory file of an earlier write that this one does not replace (another format, a trajectory.mat not
+        asked for, or any trajectory when the flight was not logged) is removed, and result.json comes last. So a
+        new result.json never sits beside an old trajectory, whatever stops the process. SIGINT or SIGTERM while
+        the files are encoded removes the temporary folder and leaves the old files; one that comes during the
+        moves waits until they are done. result.json names its trajectory (``"trajectory"``: file, format, rows,
+        log_every, sha256; null when the flight was not logged), so :meth:`load` knows which file belongs to it
+        and refuses one that does not (an old result.json beside a new trajectory, when a write was killed
+        between the two moves).
+        """
+        if format not in FORMATS:
+            raise ValueError(f"format: one of {', '.join(FORMATS)}, got {format!r}")
+        if isinstance(log_every, bool) or not isinstance(log_every, int | np.integer) or log_every < 1:
+            raise ValueError(f"log_every: an integer >= 1, got {log_every!r}")
         out = Path(out_dir)
-        paths = [out / "result.json", out / "trajectory.csv"]
-        atomic_write(paths[0], (json.dumps(self.to_dict(), indent=2) + "\n").encode())
-        if self.log.shape[0]:
-            atomic_write(paths[1], self.trajectory_csv())
-        else:
-            paths.pop()
-        if mat and self.log.shape[0]:
-            import scipy.io
+        out.mkdir(parents=True, exist_ok=True)
+        _remove_abandoned_temp_folders(out)
+        logged = self.log.shape[0] > 0
+        names = ([TRAJECTORY_FILES[format]] if logged else []) + ([MAT_FILE] if mat and logged else [])
+        with _SignalGuard() as guard:
+            tmp = Path(tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{os.getpid()}-", dir=out))
+            try:
+                info = None
+                if logged:
+                    rows = self.log[: self.samples : int(log_every)]
+                    data = trajectory_bytes(rows, format)
+                    _write_synced(tmp / names[0], data)
+                    info = {
+                        "file": names[0],
+                        "format": format,
+                        "rows": int(rows.shape[0]),
+                        "log_every": self.log_every * int(log_every),
+                        "sha256": hashlib.sha256(data).hexdigest(),
+                    }
+                    del data
+                    if mat:
+                        _write_synced(tmp / MAT_FILE, trajectory_mat(rows))
+                _write_synced(tmp / "result.json", (json.dumps(self.to_dict(info), indent=2) + "\n").encode())
+                with guard.held():  # the moves: a signal now waits until result.json is in place
+                    for name in names:
+                        os.replace(tmp / name, out / name)
+                    for name in (*TRAJECTORY_FILES.values(), MAT_FILE):
+                        if name not in names:
+                            (out / name).unlink(missing_ok=True)
+                    os.replace(tmp / "result.json", out / "result.json")
+                    _fsync_folder(out)
+            finally:
+                shutil.rmtree(tmp, ignore_errors=True)
+        return [out / "result.json", *(out / n for n in names)]
 
-            buf = io.BytesIO()
-            data = {n: self.log[: self.samples, j] for j, (n, _) in enumerate(log_columns())}
-            data["units"] = np.array([u for _, u in log_columns()], dtype=object)
-            scipy.io.savemat(buf, data, do_compression=True)
-            paths.append(out / "trajectory.mat")
-            atomic_write(paths[-1], buf.getvalue())
-        return paths
+    @classmethod
+    def load(cls, directory: str | Path) -> Result:
+        """The Result in a folder written by :meth:`write`: result.json and the trajectory it names (Parquet, CSV
+        or npz), or a folder of an earlier version (result.json without ``"trajectory"``, beside trajectory.csv).
+
+        ``log`` holds the rows written (every ``log_every``-th control sample); its columns are those of
+        :func:`log_columns`, matched by name: one that the file lacks (a file of an earlier layout) is NaN, one
+        that this version does not log is dropped. A trajectory whose sha256 is not the one result.json records
+        raises ValueError. ``summary`` is rebuilt from result.json, so the status, metrics, constraints and events
+        are those of the flight.
+        """
+        folder = Path(directory)
+        doc = json.loads((folder / "result.json").read_text(encoding="utf-8"))
+        log = np.zeros((0, en.L_SIZE))
+        log_every = 1
+        if "trajectory" in doc:
+            info = doc["trajectory"]
+            if info is not None:
+                path = folder / info["file"]
+                data = path.read_bytes()
+                if "sha256" in info and hashlib.sha256(data).hexdigest() != info["sha256"]:
+                    raise ValueError(
+                        f"{path}: not the trajectory that {folder / 'result.json'} was written with (sha256 "
+                        "differs): a write into this folder was stopped between its two files"
+                    )
+                log = read_trajectory(data, info["format"])
+                log_every = int(info.get("log_every", 1))
+        elif (folder / TRAJECTORY_FILES["csv"]).exists():  # written before result.json named its trajectory
+            log = read_trajectory((folder / TRAJECTORY_FILES["csv"]).read_bytes(), "csv")
+        extra = {k: v for k, v in doc.items() if k not in DOC_KEYS}
+        return cls(
+            scenario=doc["scenario"],
+            controller=doc["controller"],
+            config=doc["config"],
+            summary=summary_from_doc(doc),
+            log=log,
+            transmissions=int(doc["quantizer"]["transmissions"]),
+            wall_time_s=float(doc["wall_time_s"]),
+            version=doc["version"],
+            extra=extra,
+            log_every=log_every,
+        )
 
     def plot(self, path: str | Path | None = None):
         """A quick overview figure (tracking, errors against the boundaries, inputs); returns the Figure."""
