@@ -33,6 +33,7 @@ OFF = [
     "controller.phi2_scale=[1,1,1,1,1,1]",
     "controller.k1=[3.0,3.0,3.0,2.0,2.0,1.5]",
     "controller.k2=[2.0,2.0,2.5,2.0,2.0,1.5]",
+    "controller.gamma=[6.0,6.0,6.0,6.0,6.0,6.0]",
 ]
 
 
