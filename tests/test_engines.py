@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import blfquad
+from blfquad.compiled import counts_references
 from blfquad.control.registry import SPECS as REGISTRY
 from blfquad.simulation import batch as bt
 from blfquad.simulation import engine as en
@@ -134,13 +135,18 @@ def test_each_controller_has_its_own_engine_and_batch_kernel_bound_to_its_own_st
         cid = en.CONTROLLER_IDS[name]
         engine, kernel = engines[cid], kernels[cid]
         assert engine is en.closed_loop(cid) and kernel is bt.chunk_kernel(cid)  # made once
-        assert engine.py_func.__globals__["_step"] is en.STEPS[cid] is spec.step
+        loop = engine.py_func.__globals__["_fly"]
+        assert loop.py_func.__globals__["_step"] is en.STEPS[cid] is spec.step
+        assert loop.py_func.__qualname__ == f"fly_{name.replace('-', '_')}"
+        # the built-in steps and so their loops count no references (blfquad/compiled.py)
+        assert not counts_references(spec.step) and not counts_references(loop)
         assert kernel.py_func.__globals__["_run_loop"] is engine
         suffix = name.replace("-", "_")
         assert engine.py_func.__qualname__ == f"run_closed_loop_{suffix}"  # numba's cache file is named after it
         assert kernel.py_func.__qualname__ == f"fly_chunk_{suffix}"
     # the templates themselves are untouched: their placeholders still stand in their modules
-    assert en._closed_loop.__globals__["_step"] is en._step and bt._fly_chunk.__globals__["_run_loop"] is bt._run_loop
+    assert en._fly.__globals__["_step"] is en._step and en._closed_loop.__globals__["_fly"] is en._fly
+    assert bt._fly_chunk.__globals__["_run_loop"] is bt._run_loop
 
 
 def test_a_compiling_kernel_says_so_once_on_stderr_and_a_compiled_one_says_nothing(capsys):

@@ -32,6 +32,7 @@ import math
 import numba
 import numpy as np
 
+from blfquad.compiled import hot
 from blfquad.layout import Layout
 
 PARAMS = Layout(
@@ -153,7 +154,7 @@ def boundary_init(bp: np.ndarray) -> np.ndarray:
     return bs
 
 
-@numba.njit(cache=True, error_model="numpy")
+@hot()
 def branch_eval(t: float, mu0: float, mue: float, Tc: float) -> tuple[float, float, float]:
     """One branch of eq. 7 and its exact first and second time derivatives (unscaled).
 
@@ -177,7 +178,7 @@ def branch_eval(t: float, mu0: float, mue: float, Tc: float) -> tuple[float, flo
     return phi, phid, phidd
 
 
-@numba.njit(cache=True, error_model="numpy")
+@hot()
 def dip_bound(mu0: float) -> float:
     """Largest dip of an eq. 7 branch below its ``mue``: ``max_{u in [0,1)} (u - mu0) exp(1 - 1/(1 - u))``.
 
@@ -192,7 +193,7 @@ def dip_bound(mu0: float) -> float:
     return w * w * math.exp(1.0 - 1.0 / w)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@hot()
 def transition_coeffs_into(
     y0: float, y0d: float, y0dd: float, y1: float, y1d: float, y1dd: float, dt: float, c: np.ndarray
 ) -> None:
@@ -221,7 +222,7 @@ def transition_coeffs(y0: float, y0d: float, y0dd: float, y1: float, y1d: float,
     return c
 
 
-@numba.njit(cache=True, error_model="numpy")
+@hot()
 def _quintic_eval(c: np.ndarray, s: float) -> tuple[float, float, float]:
     """``P(s), P'(s), P''(s)`` of ``sum c_j s^j`` (Horner)."""
     p = c[5]
@@ -261,7 +262,7 @@ def transition_min_bound(c: np.ndarray) -> float:
     return transition_min_bound_into(c, np.zeros(6))
 
 
-@numba.njit(cache=True, error_model="numpy")
+@hot()
 def transition_min_bound_into(c: np.ndarray, q: np.ndarray) -> float:
     """Rigorous lower bound of the quintic ``sum c_j s^j`` over ``s in [0, 1]``.
 
@@ -294,7 +295,7 @@ def transition_min_bound_into(c: np.ndarray, q: np.ndarray) -> float:
     return lo
 
 
-@numba.njit(cache=True, error_model="numpy")
+@hot()
 def _adjustable_eval(t: float, bp: np.ndarray, bs: np.ndarray) -> tuple[float, float, float]:
     """Unscaled eq. 7 at ``t`` from the state (old branch before ``t_k``, quintic, then current branch)."""
     Tc = bp[BP_TC]
@@ -310,7 +311,7 @@ def _adjustable_eval(t: float, bp: np.ndarray, bs: np.ndarray) -> tuple[float, f
     return branch_eval(t, bs[BS_MU0], bs[BS_MUE], Tc)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@hot()
 def boundary_eval(t: float, bp: np.ndarray, bs: np.ndarray) -> tuple[float, float, float]:
     """``(Phi, Phi_dot, Phi_ddot)`` at ``t`` for the current state; never adjusts (eqs. 7, 9, constant)."""
     kind = bp[BP_KIND]
@@ -331,7 +332,7 @@ def boundary_eval(t: float, bp: np.ndarray, bs: np.ndarray) -> tuple[float, floa
     return scale * phi, scale * phid, scale * phidd
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def boundary_step(t: float, z_abs: float, bp: np.ndarray, bs: np.ndarray) -> tuple[float, float]:
     """``(Phi, Phi_dot)`` at ``t``, then the adjustment law of eq. 8 (``bs`` updated in place).
 
@@ -342,7 +343,7 @@ def boundary_step(t: float, z_abs: float, bp: np.ndarray, bs: np.ndarray) -> tup
     return boundary_step_at(t, z_abs, bp, 0, bs, 0)
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def boundary_step_at(t: float, z_abs: float, p: np.ndarray, o_bp: int, s: np.ndarray, o_bs: int) -> tuple[float, float]:
     """:func:`boundary_step` with the parameters at ``p[o_bp:]`` and the state at ``s[o_bs:]`` (the hot loop keeps
     every channel's boundary in one array and reads it in place; slices are made only for an adjustment)."""
@@ -362,7 +363,7 @@ def boundary_step_at(t: float, z_abs: float, p: np.ndarray, o_bp: int, s: np.nda
 
 # out of line on purpose (the slow path): forceinline=False is explicit, else a forceinline caller that
 # compiles it first would hand it its flag (numba inherits unset flags from the caller being compiled)
-@numba.njit(cache=True, error_model="numpy", forceinline=False)
+@hot(forceinline=False)
 def boundary_update(t: float, z_abs: float, bp: np.ndarray, bs: np.ndarray) -> tuple[float, float]:
     """``(Phi, Phi_dot)`` at ``t``, then the adjustment law of eq. 8 (``bs`` updated in place).
 

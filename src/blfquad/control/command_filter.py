@@ -19,8 +19,8 @@ import functools
 
 import numpy as np
 import scipy.linalg
-from numba import njit
 
+from blfquad.compiled import hot
 from blfquad.layout import Layout
 
 FP_SIZE = 8  # [a00, a01, a10, a11, b0, b1, wn, damping]
@@ -58,7 +58,7 @@ def _filter_params(wn: float, damping: float, h: float) -> tuple[float, ...]:
     return (e[0, 0], e[0, 1], e[1, 0], e[1, 1], e[0, 2], e[1, 2], wn, damping)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def filter_output(alpha: float, fp: np.ndarray, fs: np.ndarray) -> tuple[float, float]:
     """(xi, xi_dot) at the current sample; on the first call the filter is set to xi = alpha, xi_dot = 0."""
     if fs[FS_INIT] == 0.0:
@@ -68,7 +68,7 @@ def filter_output(alpha: float, fp: np.ndarray, fs: np.ndarray) -> tuple[float, 
     return fs[FS_XI], fs[FS_XIDOT]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def filter_advance(alpha: float, fp: np.ndarray, fs: np.ndarray) -> None:
     """Advance the filter one step with the input alpha held (exact update of eq. 19)."""
     x0, x1 = fs[FS_XI], fs[FS_XIDOT]
@@ -76,14 +76,14 @@ def filter_advance(alpha: float, fp: np.ndarray, fs: np.ndarray) -> None:
     fs[FS_XIDOT] = fp[2] * x0 + fp[3] * x1 + fp[5] * alpha
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def filter_accel(alpha: float, fp: np.ndarray, fs: np.ndarray) -> float:
     """xi'' at the current sample from eq. 19 itself: -2 p wn xi' - wn^2 (xi - alpha)."""
     wn, p = fp[6], fp[7]
     return -2.0 * p * wn * fs[FS_XIDOT] - wn * wn * (fs[FS_XI] - alpha)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def filter_output_at(alpha: float, s: np.ndarray, o_fs: int) -> tuple[float, float]:
     """:func:`filter_output` on the state at ``s[o_fs:]`` (read in place)."""
     if s[o_fs + FS_INIT] == 0.0:
@@ -93,7 +93,7 @@ def filter_output_at(alpha: float, s: np.ndarray, o_fs: int) -> tuple[float, flo
     return s[o_fs + FS_XI], s[o_fs + FS_XIDOT]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def filter_advance_at(alpha: float, p: np.ndarray, o_fp: int, s: np.ndarray, o_fs: int) -> None:
     """:func:`filter_advance` with the parameters at ``p[o_fp:]`` and the state at ``s[o_fs:]``."""
     x0, x1 = s[o_fs + FS_XI], s[o_fs + FS_XIDOT]

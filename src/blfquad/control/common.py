@@ -19,8 +19,8 @@ with the controller's nominal vehicle.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from blfquad.compiled import hot
 from blfquad.control.boundary import BP_SIZE, BS_SIZE, boundary_init, boundary_step_at
 from blfquad.control.command_filter import FP_SIZE, FS_SIZE, filter_advance_at, filter_output_at
 from blfquad.control.extraction import extract_attitude
@@ -139,7 +139,7 @@ def pack_link_header(h: np.ndarray, cfg: object) -> None:
     h[H_FROM_K] = float(round(ratio)) if abs(ratio - round(ratio)) < 1e-9 * max(1.0, ratio) else float(np.ceil(ratio))
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def count_transmission(i: int, q: float, cs: np.ndarray, o: int) -> None:
     """Book a transmission of ``q`` on slot i: its count and its level's bin (the quantizer's code at ``o``)."""
     cs[S_TRANS] += 1.0
@@ -150,7 +150,7 @@ def count_transmission(i: int, q: float, cs: np.ndarray, o: int) -> None:
 
 
 # out of line on purpose (only with a trigger); forceinline=False as for the quantizer's slow path
-@njit(cache=True, error_model="numpy", forceinline=False)
+@hot(forceinline=False)
 def trigger_send(i: int, q: float, cp: np.ndarray, cs: np.ndarray, o: int) -> float:
     """The event trigger on slot i: the vehicle holds v (the last value sent); the quantized ``q`` is sent when it
     differs from v by at least the threshold, ``delta_t |v| + m`` (relative rule) or ``m`` (fixed rule). Returns
@@ -167,7 +167,7 @@ def trigger_send(i: int, q: float, cp: np.ndarray, cs: np.ndarray, o: int) -> fl
     return held
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def quantize(i: int, u: float, cp: np.ndarray, cs: np.ndarray) -> float:
     """Q(u) of eqs. 4-5 on quantizer slot i (0..5), counting transmissions; identity when disabled. With a
     trigger (``quantizer.trigger``) the quantizer still steps every sample, and the value returned is the one the
@@ -184,7 +184,7 @@ def quantize(i: int, u: float, cp: np.ndarray, cs: np.ndarray) -> float:
     return q
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def quantize_channel(i: int, u: float, cp: np.ndarray, cs: np.ndarray) -> float:
     """Quantizer on channel input u_{i+1} when the placement is "channels" (eq. 3), else identity."""
     if cp[H_QPLACE] == 0.0:
@@ -192,7 +192,7 @@ def quantize_channel(i: int, u: float, cp: np.ndarray, cs: np.ndarray) -> float:
     return u
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def attitude_reference(
     phi_raw: float, theta_raw: float, cp: np.ndarray, cs: np.ndarray
 ) -> tuple[float, float, float, float, float, float]:
@@ -211,7 +211,7 @@ def attitude_reference(
     return p, q, pd, qd, pdd, qdd
 
 
-@njit(cache=True, error_model="numpy", forceinline=True)
+@hot(forceinline=True)
 def position_stage(
     ux: float, uy: float, uz: float, psi_d: float, cp: np.ndarray, cs: np.ndarray, out: np.ndarray
 ) -> tuple[float, float, float, float, float, float, float]:
@@ -229,7 +229,7 @@ def position_stage(
     return u1, phd, thd, phdd, thdd, phddd, thddd
 
 
-@njit(cache=True, error_model="numpy", forceinline=True)
+@hot(forceinline=True)
 def attitude_stage(u1: float, u4: float, u5: float, u6: float, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """From the attitude channels' u_4..u_6 to rotor commands: quantize (placement "channels"), log, and
     :func:`finish`."""
@@ -241,7 +241,7 @@ def attitude_stage(u1: float, u4: float, u5: float, u6: float, cp: np.ndarray, c
     finish(u1, q4, q5, q6, cp, cs, out)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def finish(u1: float, u2: float, u3: float, u4: float, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """Quantize U_1..U_4 (placement "commands"), clamp the thrust, and map to rotor forces (inverse eq. 2)."""
     uu = out[OUT_U : OUT_U + 4]
@@ -253,7 +253,7 @@ def finish(u1: float, u2: float, u3: float, u4: float, cp: np.ndarray, cs: np.nd
     inputs_to_forces(uu, cp[H_VEH : H_VEH + P_SIZE], out[OUT_F : OUT_F + 4])
 
 
-@njit(cache=True, error_model="numpy", forceinline=True)
+@hot(forceinline=True)
 def monitor_constraints(t: float, e1: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """For a controller without barriers: run the Phi_{i,1} boundary on its own errors, so that constraint
     violations are measured against the boundary the proposed controller would have used (docs/result-schema.md)."""

@@ -11,10 +11,11 @@ the extracted angles are clipped to +/- ``tilt_max`` [rad] (a safety limit every
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from blfquad.compiled import hot
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def extract_attitude(
     u1: float, u2: float, u3: float, psi_d: float, u3_min: float, tilt_max: float
 ) -> tuple[float, float, float]:

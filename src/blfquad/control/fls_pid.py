@@ -8,9 +8,9 @@ It runs the cascade of ``pid`` (control/pid.py) with every gain corrected online
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from pydantic import Field
 
+from blfquad.compiled import hot
 from blfquad.control.pid import (
     CP_SIZE,
     CP_SIZE_FUZZY,
@@ -55,7 +55,7 @@ def pack_fls_pid(header: np.ndarray, g: FlsPidGains, cfg: object = None) -> np.n
     return cp
 
 
-@njit(cache=True, error_model="numpy")
+@hot()
 def fls_pid_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """One control sample of the fuzzy self-tuning PID (``fls-pid``)."""
     cascade_step(t, meas, ref, cp, cs, out, True)

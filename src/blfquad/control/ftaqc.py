@@ -27,9 +27,9 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 import numpy as np
-from numba import njit
 from pydantic import Field
 
+from blfquad.compiled import hot
 from blfquad.control.boundary import BS_SIZE, boundary_eval, boundary_init, boundary_step_at
 from blfquad.control.command_filter import FP_SIZE, FS_SIZE, filter_advance_at, filter_output_at, filter_params
 from blfquad.control.common import (
@@ -183,14 +183,14 @@ def init_ftaqc(cp: np.ndarray) -> np.ndarray:
     return init_common_state(cp, CS_SIZE)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def smoothed_control(eta: float, delta_i: float, big_delta: float, kappa: float) -> float:
     """Eq. 37: u = -eta Delta^2 / ((1 - kappa) sqrt(eta^2 Delta^2 + delta^2)); eta u <= 0 always."""
     ed = eta * big_delta
     return -eta * big_delta * big_delta / ((1.0 - kappa) * np.sqrt(ed * ed + delta_i * delta_i))
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def sized_delta(big_delta: float, w: float, phi2: float, kappa: float, delta_max: float) -> float:
     """ftaqc-lag's delta_i = min(Delta^2 / ((1 - kappa) w Phi_2^2), delta_max): eq. 37's slope at eta = 0 is then
     du/dz_2 = w, a rate loop of bandwidth w [rad/s] whatever |Delta| (docs/actuator-lag.md); floored at 1e-12."""
@@ -198,7 +198,7 @@ def sized_delta(big_delta: float, w: float, phi2: float, kappa: float, delta_max
     return max(min(d, delta_max), 1e-12)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def ftaqc_channel(
     i: int,
     t: float,
@@ -286,7 +286,7 @@ def ftaqc_channel(
     return u
 
 
-@njit(cache=True, error_model="numpy")
+@hot()
 def ftaqc_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """One control sample of ``ftaqc``: position channels, extraction, attitude channels, rotor commands."""
     g_ff = -cp[H_G] if cp[F_GRAV] != 0.0 else 0.0

@@ -40,9 +40,9 @@ of them off, ``eps = 0`` and unit scales, ``ftaqc-lag`` is ``ftaqc`` exactly (a 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from pydantic import Field
 
+from blfquad.compiled import hot
 from blfquad.control import ftaqc as ft
 from blfquad.control.command_filter import FP_SIZE, FS_SIZE, filter_advance_at, filter_output_at, filter_params
 from blfquad.control.common import (
@@ -170,7 +170,7 @@ def init_ftaqc_lag(cp: np.ndarray) -> np.ndarray:
     return init_common_state(cp, BS_SIZE)
 
 
-@njit(cache=True, error_model="numpy", forceinline=True)
+@hot(forceinline=True)
 def predict(meas: np.ndarray, cp: np.ndarray, cs: np.ndarray) -> None:
     """Item 3: position and velocity carried over the assumed delay with the commanded accelerations of the
     last n_D samples (oldest first, trapezoidal in position), into cs[B_PM:] (positions, then velocities)."""
@@ -190,7 +190,7 @@ def predict(meas: np.ndarray, cp: np.ndarray, cs: np.ndarray) -> None:
             cs[B_PM + 3 + j] += h * a
 
 
-@njit(cache=True, error_model="numpy", forceinline=True)
+@hot(forceinline=True)
 def push_acceleration(bx: float, by: float, bz: float, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """Store this sample's commanded acceleration for the predictor: the delivered-thrust model along the
     measured body z axis (bx, by, bz; eq. 1's translational rows), minus gravity."""
@@ -205,7 +205,7 @@ def push_acceleration(bx: float, by: float, bz: float, cp: np.ndarray, cs: np.nd
     cs[B_HEAD] = (head + 1) % MAX_DELAY_STEPS
 
 
-@njit(cache=True, error_model="numpy", forceinline=True)
+@hot(forceinline=True)
 def actuator_lead(k: int, v: float, cp: np.ndarray, cs: np.ndarray) -> tuple[float, float]:
     """Item 1 on input k (0: U_1, 1..3: u_4..u_6): (u, xi_3 - v). Advances the actuator filter."""
     if cp[A_TAUN] == 0.0:
@@ -218,7 +218,7 @@ def actuator_lead(k: int, v: float, cp: np.ndarray, cs: np.ndarray) -> tuple[flo
     return u, xi3 - v
 
 
-@njit(cache=True, error_model="numpy", forceinline=True)
+@hot(forceinline=True)
 def update_actuator_model(cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """Advance the models a of the delivered inputs one step towards what was transmitted (out[OUT_U:], after the
     quantizer and the thrust clamp), optionally clipped rotor by rotor to the nominal limits (eq. 2 and its
@@ -247,7 +247,7 @@ def update_actuator_model(cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> No
     cs[B_A + 3] = u4 + (cs[B_A + 3] - u4) * ea
 
 
-@njit(cache=True, error_model="numpy", forceinline=True)
+@hot(forceinline=True)
 def compensate_q2(i: int, dq: float, cp: np.ndarray, cs: np.ndarray) -> None:
     """Item 2: add the input (xi_3 - v) to q_{i,2}' = -k_2 q_2 + (xi_3 - v); ftaqc_channel has already applied
     the decay exp(-k_2 h), so the exact ZOH update adds (1 - exp(-k_2 h)) / k_2 times the input."""
@@ -255,7 +255,7 @@ def compensate_q2(i: int, dq: float, cp: np.ndarray, cs: np.ndarray) -> None:
         cs[ft.G_Q2 + i] += (1.0 - cp[ft.F_EK2 + i]) / cp[ft.F_K2 + i] * dq
 
 
-@njit(cache=True, error_model="numpy", forceinline=True)
+@hot(forceinline=True)
 def governor_init(cs: np.ndarray, ref: np.ndarray, cp: np.ndarray) -> None:
     """Item 6 at the first sample: the offsets of the vehicle from the reference, o(0) = p - p_d,
     o'(0) = v - v_d, o''(0) = -a_d (the vehicle starts unaccelerated), as the quintic
@@ -285,7 +285,7 @@ def governor_init(cs: np.ndarray, ref: np.ndarray, cp: np.ndarray) -> None:
         cs[o + 5] = -a2
 
 
-@njit(cache=True, error_model="numpy", forceinline=True)
+@hot(forceinline=True)
 def governor_offset(j: int, t: float, cp: np.ndarray, cs: np.ndarray) -> tuple[float, float]:
     """(o_j(t), o_j'(t)) of the start-up governor; zero from T_g on."""
     tg = cs[B_TG]
@@ -302,7 +302,7 @@ def governor_offset(j: int, t: float, cp: np.ndarray, cs: np.ndarray) -> tuple[f
     return val, der / tg
 
 
-@njit(cache=True, error_model="numpy", forceinline=True)
+@hot(forceinline=True)
 def body_z(meas: np.ndarray) -> tuple[float, float, float]:
     """The body z axis in the world frame from the measured ZYX angles (eq. 1's translational rows)."""
     phi, theta, psi = meas[3], meas[4], meas[5]
@@ -310,7 +310,7 @@ def body_z(meas: np.ndarray) -> tuple[float, float, float]:
     return cf * st * cps + sf * sps, cf * st * sps - sf * cps, cf * ct
 
 
-@njit(cache=True, error_model="numpy")
+@hot()
 def ftaqc_lag_step(
     t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray
 ) -> None:

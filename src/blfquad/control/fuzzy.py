@@ -34,6 +34,8 @@ import math
 import numba
 import numpy as np
 
+from blfquad.compiled import hot
+
 __all__ = [
     "NB",
     "NM",
@@ -106,7 +108,7 @@ _RULES.setflags(write=False)
 SCRATCH_SIZE = 14  # work slots of fuzzy_infer_into (7 clip levels, 7 breakpoints)
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def _fuzzify(x: float) -> tuple[int, float]:
     """Clip ``x`` to [-3, 3]; return ``(i, t)``: membership ``1 - t`` of set ``i``, ``t`` of set ``i + 1``."""
     if x < -UNIVERSE:
@@ -120,13 +122,13 @@ def _fuzzify(x: float) -> tuple[int, float]:
     return i, s - i
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def _mu(a: float, b: float, t: float) -> float:
     """Aggregated membership on a unit interval: ``max(min(a, 1 - t), min(b, t))``."""
     return max(min(a, 1.0 - t), min(b, t))
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def _centroid(alpha: np.ndarray, pts: np.ndarray) -> float:
     """Exact centroid over ``[-3, 3]`` of ``max_k min(alpha[k], tri_k(y))``; ``pts``: scratch, length 7."""
     area = 0.0
@@ -175,7 +177,7 @@ def fuzzy_infer(e_s: float, ec_s: float, rules: np.ndarray, out: np.ndarray) -> 
     fuzzy_infer_into(e_s, ec_s, rules, out, np.empty(SCRATCH_SIZE))
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def fuzzy_infer_into(e_s: float, ec_s: float, rules: np.ndarray, out: np.ndarray, scratch: np.ndarray) -> None:
     """Mamdani inference (min AND, min implication, max aggregation, centroid) for any stack of rule tables.
 
@@ -213,7 +215,7 @@ def fuzzy_infer_into(e_s: float, ec_s: float, rules: np.ndarray, out: np.ndarray
         out[r] = _centroid(alpha, pts)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy")  # allocates its scratch (fuzzy_infer): not for the hot path
 def fuzzy_gains(e_s: float, ec_s: float, out: np.ndarray) -> None:
     """Gain corrections of the fuzzy self-tuning PID: writes ``out[0:3] = dKp, dKi, dKd``.
 
@@ -224,7 +226,7 @@ def fuzzy_gains(e_s: float, ec_s: float, out: np.ndarray) -> None:
     fuzzy_infer(e_s, ec_s, _RULES, out)
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def fuzzy_gains_into(e_s: float, ec_s: float, out: np.ndarray, scratch: np.ndarray) -> None:
     """:func:`fuzzy_gains` with a caller-provided scratch of ``SCRATCH_SIZE`` slots (no allocation)."""
     fuzzy_infer_into(e_s, ec_s, _RULES, out, scratch)

@@ -19,9 +19,9 @@ from __future__ import annotations
 from typing import Annotated
 
 import numpy as np
-from numba import njit
 from pydantic import Field
 
+from blfquad.compiled import hot
 from blfquad.control.common import (
     H_DT,
     H_G,
@@ -110,7 +110,7 @@ def init_pid(cp: np.ndarray) -> np.ndarray:
     return init_common_state(cp, CS_SIZE)
 
 
-@njit(cache=True, error_model="numpy", forceinline=True)
+@hot(forceinline=True)
 def pid_axis(j: int, e: float, ed: float, ff: float, cp: np.ndarray, cs: np.ndarray, fuzzy: bool) -> float:
     """One PID channel with feed-forward ``ff``; integrates e over the control step. With ``fuzzy`` the
     gains are K = K0 + K_scale * dK, dK from the fuzzy rule base on the scaled (e, e-dot)."""
@@ -126,13 +126,13 @@ def pid_axis(j: int, e: float, ed: float, ff: float, cp: np.ndarray, cs: np.ndar
     return ff + kp * e + kd * ed + ki * cs[I_INT + j]
 
 
-@njit(cache=True, error_model="numpy")
+@hot()
 def pid_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """One control sample of the cascaded PID (see the module docstring)."""
     cascade_step(t, meas, ref, cp, cs, out, False)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def cascade_step(
     t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray, fuzzy: bool
 ) -> None:

@@ -44,6 +44,7 @@ import math
 import numba
 import numpy as np
 
+from blfquad.compiled import hot
 from blfquad.layout import Layout
 
 __all__ = [
@@ -72,13 +73,13 @@ STATE.check(globals())
 _MAX_FIX = 4  # bound on the rounding correction of the log-computed level index
 
 
-@numba.njit(cache=True, error_model="numpy")
+@hot()
 def quantizer_delta(rho: float) -> float:
     """``delta = (1 - rho)/(1 + rho)``: eq. 4's relative half-width (the paper's ``kappa``), eq. 5's bound."""
     return (1.0 - rho) / (1.0 + rho)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@hot()
 def _level(n: int, rho: float, u_min: float) -> float:
     """Level ``u_n = rho^(1-n) u_min`` of eq. 4 (``n >= 1``), without intermediate overflow for huge ``n``."""
     e = (1.0 - n) * math.log(rho)  # log of rho^(1-n), >= 0
@@ -90,7 +91,7 @@ def _level(n: int, rho: float, u_min: float) -> float:
     return math.exp(le)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@hot()
 def _index(a: float, c: float, rho: float, u_min: float) -> int:
     """The ``n >= 1`` with ``u_n/c < a <= u_{n+1}/c`` (``n = 1`` for ``a <= u_1/c``), ``c >= 1``.
 
@@ -113,14 +114,14 @@ def _index(a: float, c: float, rho: float, u_min: float) -> int:
     return n
 
 
-@numba.njit(cache=True, error_model="numpy")
+@hot()
 def _set(qs: np.ndarray, code: int, out: float) -> float:
     qs[QS_CODE] = code
     qs[QS_OUT] = out
     return out
 
 
-@numba.njit(cache=True, error_model="numpy")
+@hot()
 def _rising(a: float, s: float, rho: float, u_min: float, delta: float, qs: np.ndarray) -> float:
     """Output of eq. 4's rising rows for ``|u| = a``.
 
@@ -136,7 +137,7 @@ def _rising(a: float, s: float, rho: float, u_min: float, delta: float, qs: np.n
     return _set(qs, 2 * n, s * un * (1.0 + delta))
 
 
-@numba.njit(cache=True, error_model="numpy")
+@hot()
 def _falling(a: float, s: float, rho: float, u_min: float, delta: float, qs: np.ndarray) -> float:
     """Output of eq. 4's falling rows for ``|u| = a``: 0 on ``[0, u_min/(1+delta)]``, ``u_n`` on
     ``(u_n/(1+delta), u_n]``, ``u_n (1+delta)`` on ``(u_n, u_n/(1-delta)]``."""
@@ -155,7 +156,7 @@ def quantizer_init() -> np.ndarray:
     return np.zeros(QS_SIZE)
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def quantizer_step(u: float, rho: float, u_min: float, qs: np.ndarray) -> float:
     """One sample of the hysteretic quantizer, eq. 4; returns ``Q(u)`` and updates ``qs`` in place.
 
@@ -167,7 +168,7 @@ def quantizer_step(u: float, rho: float, u_min: float, qs: np.ndarray) -> float:
     return quantizer_step_at(u, rho, u_min, qs, 0)
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def quantizer_step_at(u: float, rho: float, u_min: float, s: np.ndarray, o: int) -> float:
     """:func:`quantizer_step` on the state at ``s[o:]`` (read in place; sliced only when the output changes)."""
     q = s[o + QS_OUT]
@@ -182,7 +183,7 @@ def quantizer_step_at(u: float, rho: float, u_min: float, s: np.ndarray, o: int)
 
 # out of line on purpose (the slow path): forceinline=False is explicit, else a forceinline caller that
 # compiles it first would hand it its flag (numba inherits unset flags from the caller being compiled)
-@numba.njit(cache=True, error_model="numpy", forceinline=False)
+@hot(forceinline=False)
 def quantizer_update(u: float, rho: float, u_min: float, qs: np.ndarray) -> float:
     """One sample of the hysteretic quantizer, eq. 4; returns ``Q(u)`` and updates ``qs`` in place.
 

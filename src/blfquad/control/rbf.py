@@ -15,10 +15,11 @@ which is stable for every step h (docs/derivation.md, "RBF adaptation").
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from blfquad.compiled import hot
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def rbf_basis(x: np.ndarray, centres: np.ndarray, width: float, out: np.ndarray) -> None:
     """Eq. 15 for every node: out[j] = exp(-sum_k (x_k - A_j)^2 / (2 B^2))."""
     inv = 1.0 / (2.0 * width * width)
@@ -30,7 +31,7 @@ def rbf_basis(x: np.ndarray, centres: np.ndarray, width: float, out: np.ndarray)
         out[j] = np.exp(-acc * inv)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def rbf_output(w: np.ndarray, phi: np.ndarray) -> float:
     """W^T phi(X), the network's estimate of f_i + d_i (eq. 28)."""
     acc = 0.0
@@ -39,7 +40,7 @@ def rbf_output(w: np.ndarray, phi: np.ndarray) -> float:
     return acc
 
 
-@njit(cache=True, error_model="numpy")
+@hot()
 def rbf_adapt(w: np.ndarray, phi: np.ndarray, eta: float, chi: float, gamma: float, h: float) -> None:
     """Exact discrete update of eq. 32 over a step h with eta and phi held, in place on w."""
     decay = np.exp(-chi * gamma * h)
@@ -48,7 +49,7 @@ def rbf_adapt(w: np.ndarray, phi: np.ndarray, eta: float, chi: float, gamma: flo
         w[j] = decay * w[j] + gain * phi[j]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def rbf_adapt_decay(w: np.ndarray, phi: np.ndarray, eta: float, decay: float, gamma: float) -> None:
     """:func:`rbf_adapt` with ``decay = exp(-chi gamma h)`` precomputed (the hot loop's form)."""
     gain = (1.0 - decay) * eta / gamma
@@ -71,7 +72,7 @@ def lattice(centres, max_power: int = 16) -> tuple[float, np.ndarray]:
     return 0.0, np.zeros(0)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def rbf_basis_2d(
     x0: float,
     x1: float,
@@ -112,7 +113,7 @@ def rbf_basis_2d(
         out[j] = base * p * const[j]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def rbf_fused(
     cp: np.ndarray,
     cs: np.ndarray,

@@ -95,7 +95,7 @@ def init_se3(cp: np.ndarray) -> np.ndarray:
     return init_common_state(cp, CS_SIZE)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # no reference counting, as @hot (blfquad/compiled.py); Python's error model
 def se3_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """One control sample of the SE(3) controller (steps 1-6 of the module docstring)."""
     m = cp[H_VEH + P_M]

@@ -19,8 +19,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+# every function here: no reference counting, as @hot (blfquad/compiled.py), with Python's error model
 
-@njit(cache=True)
+
+@njit(cache=True, _nrt=False)
 def rotation_zyx(phi: float, theta: float, psi: float, out: np.ndarray) -> None:
     """R = Rz(psi) Ry(theta) Rx(phi) into out[3, 3]."""
     cf, sf = np.cos(phi), np.sin(phi)
@@ -37,14 +39,14 @@ def rotation_zyx(phi: float, theta: float, psi: float, out: np.ndarray) -> None:
     out[2, 2] = ct * cf
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def euler_zyx(r: np.ndarray) -> tuple[float, float, float]:
     """(phi, theta, psi) of a rotation matrix, theta in [-pi/2, pi/2], phi and psi in (-pi, pi]."""
     s = min(max(-r[2, 0], -1.0), 1.0)
     return np.arctan2(r[2, 1], r[2, 2]), np.arcsin(s), np.arctan2(r[1, 0], r[0, 0])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def quat_to_euler(qx: float, qy: float, qz: float, qw: float) -> tuple[float, float, float]:
     """(phi, theta, psi) of a unit quaternion [i, j, k, w] (RotorPy's order), via the same formulas as
     :func:`euler_zyx` on its rotation matrix."""
@@ -57,7 +59,7 @@ def quat_to_euler(qx: float, qy: float, qz: float, qw: float) -> tuple[float, fl
     return np.arctan2(r21, r22), np.arcsin(s), np.arctan2(r10, r00)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def euler_to_quat(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
     """The unit quaternion [i, j, k, w] of Rz(psi) Ry(theta) Rx(phi)."""
     cf, sf = np.cos(0.5 * phi), np.sin(0.5 * phi)
@@ -71,7 +73,7 @@ def euler_to_quat(phi: float, theta: float, psi: float) -> tuple[float, float, f
     )
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def body_rates(
     phi: float, theta: float, phi_dot: float, theta_dot: float, psi_dot: float
 ) -> tuple[float, float, float]:
@@ -81,7 +83,7 @@ def body_rates(
     return phi_dot - psi_dot * st, theta_dot * cf + psi_dot * ct * sf, -theta_dot * sf + psi_dot * ct * cf
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def euler_rates(phi: float, theta: float, p: float, q: float, r: float) -> tuple[float, float, float]:
     """ZYX Euler rates from body rates (p, q, r): the inverse of :func:`body_rates`."""
     cf, sf = np.cos(phi), np.sin(phi)

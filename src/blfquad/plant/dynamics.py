@@ -10,15 +10,15 @@ evaluated at each RK4 stage time.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from blfquad.compiled import hot
 from blfquad.plant.params import P_A1, P_G
 from blfquad.scenarios.disturbance import disturbance
 
 N_STATE = 12
 
 
-@njit(cache=True, error_model="numpy")
+@hot()
 def derivative(
     t: float, s: np.ndarray, u: np.ndarray, omega: float, p: np.ndarray, dp: np.ndarray, out: np.ndarray
 ) -> None:
@@ -27,7 +27,7 @@ def derivative(
     derivative_d(s, u, omega, p, d0, d1, d2, d3, d4, d5, out)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def derivative_d(
     s: np.ndarray,
     u: np.ndarray,
@@ -63,7 +63,7 @@ def derivative_d(
     out[11] = p[P_A1 + 9] * dphi * dtheta - p[P_A1 + 10] * dpsi + d5 + u[3]
 
 
-@njit(cache=True, error_model="numpy", forceinline=True)
+@hot(forceinline=True)
 def rk4_step(
     t: float,
     s: np.ndarray,

@@ -14,12 +14,12 @@ follow from f = k Omega^2, and Omega = Omega_1 - Omega_2 + Omega_3 - Omega_4 (eq
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from blfquad.compiled import hot
 from blfquad.plant.params import P_B, P_FAULT_EFF, P_FAULT_ROTOR, P_FAULT_T, P_JXX, P_JYY, P_JZZ, P_K, P_L, P_M
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def forces_to_inputs(f: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
     """Eq. 2: rotor forces f[4] -> out[4] = (U_1, U_2, U_3, U_4)."""
     tau = p[P_B] / p[P_K]
@@ -29,7 +29,7 @@ def forces_to_inputs(f: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
     out[3] = tau * (f[0] - f[1] + f[2] - f[3]) / p[P_JZZ]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def inputs_to_forces(u: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
     """Inverse of eq. 2: (U_1..U_4) -> rotor forces out[4] [N] (no limits applied)."""
     s = p[P_M] * u[0]
@@ -42,14 +42,14 @@ def inputs_to_forces(u: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
     out[3] = 0.25 * (s - a + b - c)
 
 
-@njit(cache=True, error_model="numpy")
+@hot()
 def rotor_speeds(f: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
     """Rotor speeds Omega_k = sqrt(f_k / k) [rad/s] (negative forces read as 0)."""
     for j in range(4):
         out[j] = np.sqrt(max(f[j], 0.0) / p[P_K])
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def relative_rotor_speed(f: np.ndarray, p: np.ndarray) -> float:
     """Omega = Omega_1 - Omega_2 + Omega_3 - Omega_4 of eq. 1 [rad/s]."""
     k = p[P_K]
@@ -60,7 +60,7 @@ def relative_rotor_speed(f: np.ndarray, p: np.ndarray) -> float:
     return w1 - w2 + w3 - w4
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def apply_rotor_fault(t: float, f: np.ndarray, p: np.ndarray, u: np.ndarray) -> None:
     """A rotor that lost effectiveness (``plant.rotor_fault_*``): from the fault time, rotor j produces only
     ``eff * f_j``. Eq. 2 is linear in f, so u (from :func:`forces_to_inputs`) is corrected by the lost part."""

@@ -8,14 +8,14 @@ Python controller; and the test that the Python loop flies a compiled controller
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from blfquad.compiled import hot
 from blfquad.plant.dynamics import N_STATE, rk4_step
 from blfquad.plant.mixing import apply_rotor_fault, forces_to_inputs, relative_rotor_speed
 from blfquad.plant.params import P_MOTOR_TAU
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def advance_plant(
     t: float,
     x: np.ndarray,

@@ -21,8 +21,8 @@ forces in the plant's auxiliary state vector ``aux`` (``AUX_*``).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from blfquad.compiled import hot
 from blfquad.layout import Layout
 
 KIND_IDEAL = 0.0
@@ -63,14 +63,14 @@ def aux_size(latency_steps: int) -> int:
     return AUX_RING + 3 * (latency_steps + 1)
 
 
-@njit(cache=True, error_model="numpy")
+@hot()
 def seed_sensor(sp: np.ndarray) -> None:
     """Seed numba's generator for this flight (only when the sensor draws noise)."""
     if sp[SP_KIND] == KIND_MOCAP:
         np.random.seed(int(sp[SP_SEED]))
 
 
-@njit(cache=True, error_model="numpy", forceinline=True)
+@hot(forceinline=True)
 def measure(k: int, t: float, h: float, x: np.ndarray, meas: np.ndarray, sp: np.ndarray, aux: np.ndarray) -> None:
     """The measurement at control sample k (time t, control step h) of the true state x into meas[12]."""
     if sp[SP_KIND] != KIND_MOCAP:

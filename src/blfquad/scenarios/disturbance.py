@@ -21,7 +21,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from numba import njit
+
+from blfquad.compiled import hot
 
 KINDS = {"paper": 1, "step": 2, "gust": 3}
 
@@ -84,7 +85,7 @@ def pack_disturbance_table(d) -> np.ndarray:
     return pack_terms([t.model_dump() for t in d.term_list()])
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def disturbance(t: float, dp: np.ndarray) -> tuple[float, float, float, float, float, float]:
     """d_1..d_6 at time t [s]: the sum of the terms of ``dp`` (Section 4 for the ``paper`` kind)."""
     d0 = d1 = d2 = d3 = d4 = d5 = 0.0

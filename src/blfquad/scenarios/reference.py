@@ -26,7 +26,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from blfquad.compiled import hot
 
 KINDS = {"hover": 0, "paper-helix": 1, "circle": 2, "figure-eight": 3, "waypoints": 4, "callable": 5}
 
@@ -118,7 +119,7 @@ def call_reference(function, t: float) -> np.ndarray:
     return v
 
 
-@njit(cache=True, error_model="numpy", forceinline=False)
+@hot(forceinline=False)
 def _waypoints(t: float, rp: np.ndarray, out: np.ndarray) -> None:
     n = int(rp[RF_COUNT])
     last = RF_DATA + (n - 1) * WP_SIZE
@@ -151,7 +152,7 @@ def _waypoints(t: float, rp: np.ndarray, out: np.ndarray) -> None:
     out[9], out[10], out[11] = a + d * g, d * gd, d * gdd
 
 
-@njit(cache=True, error_model="numpy", forceinline=False)
+@hot(forceinline=False)
 def _table(t: float, rp: np.ndarray, out: np.ndarray) -> None:
     n = int(rp[RF_COUNT])
     h = rp[RF_STEP]
@@ -173,7 +174,7 @@ def _table(t: float, rp: np.ndarray, out: np.ndarray) -> None:
         out[j] = a + w * (rp[RF_DATA + (k0 + 1) * REF_SIZE + j] - a)
 
 
-@njit(cache=True, error_model="numpy", forceinline=True)
+@hot(forceinline=True)
 def reference(t: float, rp: np.ndarray, out: np.ndarray) -> None:
     """Write the reference at time t [s] into out[12] (layout in the module docstring)."""
     kind = int(rp[RF_KIND])

@@ -48,6 +48,7 @@ import numpy as np
 from numba import njit
 from numba.core import event
 
+from blfquad.compiled import counts_references, hot
 from blfquad.control import registry
 from blfquad.control.common import (
     H_FROM_K,
@@ -169,7 +170,7 @@ def controller_step(
     STEPS[cid](t, meas, ref, cp, cs, out)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def tracking_errors(x: np.ndarray, ref: np.ndarray, out: np.ndarray, e: np.ndarray) -> None:
     """e_{i,1} for the six channels: position and yaw against the reference, roll and pitch against the
     attitude references the controller extracted (eqs. 49-50), as in Figures 8-9."""
@@ -181,7 +182,7 @@ def tracking_errors(x: np.ndarray, ref: np.ndarray, out: np.ndarray, e: np.ndarr
     e[5] = x[5] - ref[9]
 
 
-@njit(cache=True, error_model="numpy", forceinline=True)
+@hot(forceinline=True)
 def record_sample(
     k: int,
     t: float,
@@ -276,7 +277,7 @@ def record_sample(
     return False
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def check_divergence(k: int, x: np.ndarray, box: float, res: np.ndarray) -> bool:
     """After the plant has advanced from sample k: a non-finite state, a tilt |phi| or |theta| >= 90 degrees
     or the position outside the box sets the status (at sample k + 1). True means stop."""
@@ -297,7 +298,7 @@ def check_divergence(k: int, x: np.ndarray, box: float, res: np.ndarray) -> bool
     return False
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@hot(inline="always")
 def finish_sample(
     k: int,
     x: np.ndarray,
@@ -327,13 +328,13 @@ def finish_sample(
     return check_divergence(k, x, box, res)
 
 
-@njit(cache=True, error_model="numpy")
+@hot()
 def begin_summary(cp: np.ndarray, res: np.ndarray) -> None:
     """Before the first sample: the metric window from the controller's common header (``H_FROM_K``)."""
     res[R_FROM_K] = cp[H_FROM_K]
 
 
-@njit(cache=True, error_model="numpy")
+@hot()
 def end_summary(cp: np.ndarray, cs: np.ndarray, res: np.ndarray) -> None:
     """After the flight: the link figures from the controller's state (control/common.py ``S_TX``, ``S_HIST``):
     transmissions, distinct levels and the entropy of the transmitted levels, per quantizer slot."""
@@ -371,29 +372,18 @@ def new_summary() -> np.ndarray:
 
 
 def _step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
-    """The placeholder of the controller's step in :func:`_closed_loop`; each engine binds a controller's own."""
+    """The placeholder of the controller's step in :func:`_fly`; each engine binds a controller's own."""
     raise NotImplementedError("bind a controller's step with closed_loop(cid)")
 
 
-def _closed_loop(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np.ndarray) -> None:
-    """Fly one vehicle with the controller bound to ``_step`` (the body of every controller's engine, see
-    :func:`closed_loop`). ``ctrl = (cp, cs)`` the controller's parameters and state; ``plant = (pp, dp, x, f)``
-    the vehicle, the disturbance, the state and the auxiliary state (rotor forces, then the sensor's); ``run =
-    (rp, n_ctrl, n_sub, plant_dt, box)`` the reference table, the samples, the RK4 steps per sample and their
-    length, the box. ``x``, ``f``, ``cs`` and ``res`` (the summary, from :func:`new_summary`) are updated in
-    place; ``log`` has L_SIZE columns and either n_ctrl rows or none. :meth:`blfquad.simulation.build.Packed.args`
-    makes the three tuples."""
+def _fly(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np.ndarray, scratch: tuple) -> None:
+    """The loop over control samples with the controller bound to ``_step`` (see :func:`_closed_loop` for the
+    arguments; ``scratch`` its work arrays). Compiled without reference counting (blfquad/compiled.py): it
+    allocates nothing."""
     cp, cs = ctrl
     pp, dp, x, f = plant
     rp, n_ctrl, n_sub, plant_dt, box = run
-    ref = np.empty(REF_SIZE)
-    out = np.zeros(OUT_SIZE)
-    meas = np.empty(N_STATE)
-    f_cmd = np.empty(4)
-    e = np.empty(6)
-    u = np.empty(4)
-    work = np.empty((5, N_STATE))
-    dummy = np.empty(L_SIZE)
+    ref, out, meas, f_cmd, e, u, work, dummy = scratch
     h = plant_dt * n_sub
     do_log = log.shape[0] > 0
     sp = pp[P_SENS : P_SENS + SP_SIZE]
@@ -410,6 +400,27 @@ def _closed_loop(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np
     end_summary(cp, cs, res)
     if res[R_STATUS] == STATUS_OK and res[R_VIOL] > 0.0:
         res[R_STATUS] = STATUS_VIOLATED
+
+
+def _closed_loop(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np.ndarray) -> None:
+    """Fly one vehicle with the controller bound to ``_fly`` (the body of every controller's engine, see
+    :func:`closed_loop`). ``ctrl = (cp, cs)`` the controller's parameters and state; ``plant = (pp, dp, x, f)``
+    the vehicle, the disturbance, the state and the auxiliary state (rotor forces, then the sensor's); ``run =
+    (rp, n_ctrl, n_sub, plant_dt, box)`` the reference table, the samples, the RK4 steps per sample and their
+    length, the box. ``x``, ``f``, ``cs`` and ``res`` (the summary, from :func:`new_summary`) are updated in
+    place; ``log`` has L_SIZE columns and either n_ctrl rows or none. :meth:`blfquad.simulation.build.Packed.args`
+    makes the three tuples. This entry allocates the loop's work arrays, once a flight, and calls :func:`_fly`."""
+    scratch = (
+        np.empty(REF_SIZE),
+        np.zeros(OUT_SIZE),
+        np.empty(N_STATE),
+        np.empty(4),
+        np.empty(6),
+        np.empty(4),
+        np.empty((5, N_STATE)),
+        np.empty(L_SIZE),
+    )
+    _fly(ctrl, plant, run, log, res, scratch)
 
 
 def specialize(fn: types.FunctionType, name: str, **bindings: object) -> types.FunctionType:
@@ -442,7 +453,12 @@ def closed_loop(cid: int) -> Callable:
         engine = _ENGINES.get(cid)
         if engine is None:
             spec = registry.SPECS[CONTROLLER_NAMES[cid]]
-            body = specialize(_closed_loop, f"run_closed_loop_{spec.ident}", _step=spec.step)
+            # the loop counts references only if the controller's step does (a user's step may allocate)
+            nrt = counts_references(spec.step)
+            loop = njit(cache=spec.cache, error_model="numpy", _nrt=nrt)(
+                specialize(_fly, f"fly_{spec.ident}", _step=spec.step)
+            )
+            body = specialize(_closed_loop, f"run_closed_loop_{spec.ident}", _fly=loop)
             engine = _ENGINES[cid] = njit(cache=spec.cache, error_model="numpy")(body)
         return engine
 
@@ -486,14 +502,20 @@ def run_closed_loop(cid: int, ctrl: tuple, plant: tuple, run: tuple, log: np.nda
         engine(ctrl, plant, run, log, res)
 
 
+@hot()
+def _plant_steps(
+    x: np.ndarray, f: np.ndarray, f_cmd: np.ndarray, n_ctrl: int, n_sub: int, plant_dt: float, pp: np.ndarray,
+    dp: np.ndarray, work: np.ndarray, u: np.ndarray,
+) -> None:
+    """:func:`plant_loop`'s loop, without reference counting like the engines' (blfquad/compiled.py)."""
+    h = plant_dt * n_sub
+    for k in range(n_ctrl):
+        advance_plant(k * h, x, f, f_cmd, n_sub, plant_dt, pp, dp, work, u)
+
+
 @njit(cache=True, error_model="numpy")
 def plant_loop(
     x: np.ndarray, f: np.ndarray, n_ctrl: int, n_sub: int, plant_dt: float, pp: np.ndarray, dp: np.ndarray
 ) -> None:
     """The plant alone for n_ctrl control intervals with rotor forces held (the benchmark's floor)."""
-    work = np.empty((5, N_STATE))
-    u = np.empty(4)
-    f_cmd = f.copy()
-    h = plant_dt * n_sub
-    for k in range(n_ctrl):
-        advance_plant(k * h, x, f, f_cmd, n_sub, plant_dt, pp, dp, work, u)
+    _plant_steps(x, f, f.copy(), n_ctrl, n_sub, plant_dt, pp, dp, np.empty((5, N_STATE)), np.empty(4))
