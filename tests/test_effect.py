@@ -316,6 +316,30 @@ def test_a_varied_key_whose_condition_is_varied_too_is_checked_per_run(tmp_path)
     assert "disturbance.step_time_s: has no effect with disturbance.kind = 'paper'" in rows[0]["status_detail"]
 
 
+def test_a_batch_run_rechecks_the_keys_whose_condition_is_varied_and_only_those():
+    from blfquad.scenarios.effect import keys_to_recheck
+
+    base = build_config("paper")
+    keys = keys_to_recheck(base, {"disturbance.kind"})
+    assert {"disturbance.kind", "disturbance.step", "disturbance.step_time_s", "disturbance.gust"} <= keys
+    assert "plant.mass" not in keys and not any(k.startswith("reference.") for k in keys)
+    assert keys_to_recheck(base, {"plant.mass"}) >= {"plant.mass"}
+
+
+def test_a_base_key_made_inert_by_a_varied_condition_makes_that_run_invalid(tmp_path):
+    from blfquad.simulation.batch import make_spec, run_batch
+
+    sets = ["duration_s=0.1", 'disturbance.kind="step"', "disturbance.step=[0.1, 0, 0, 0, 0, 0]"]
+    spec = make_spec("paper", "pid", 1, ["disturbance.kind=[step, paper]"], sets)
+    run_batch(spec, tmp_path, figure=False)
+    import csv
+
+    with (tmp_path / "runs.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["status"] for r in rows] == ["ok", "invalid"]
+    assert "disturbance.step: has no effect with disturbance.kind = 'paper'" in rows[1]["status_detail"]
+
+
 # ---- nothing recorded that did not act ---------------------------------------------------------------------
 def test_result_json_records_only_the_keys_that_acted_and_both_vehicle_models(tmp_path):
     res = blfquad.simulate("paper", "pid", sets=["duration_s=0.05", "plant.mass=1.3"], log=False)

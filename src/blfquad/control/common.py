@@ -113,10 +113,13 @@ OUTPUT.check(globals())
 def init_common_state(cp: np.ndarray, size: int) -> np.ndarray:
     """A fresh state vector of ``size`` (>= S_SIZE) with the common header initialized."""
     cs = np.zeros(size)
+    q0 = quantizer_init()
+    b1 = boundary_init(cp[H_BND1 : H_BND1 + BP_SIZE])  # every channel starts on the same branch
+    b2 = boundary_init(cp[H_BND2 : H_BND2 + BP_SIZE])
     for i in range(6):
-        cs[S_Q + i * QS_SIZE : S_Q + (i + 1) * QS_SIZE] = quantizer_init()
-        cs[S_BND1 + i * BS_SIZE : S_BND1 + (i + 1) * BS_SIZE] = boundary_init(cp[H_BND1 : H_BND1 + BP_SIZE])
-        cs[S_BND2 + i * BS_SIZE : S_BND2 + (i + 1) * BS_SIZE] = boundary_init(cp[H_BND2 : H_BND2 + BP_SIZE])
+        cs[S_Q + i * QS_SIZE : S_Q + (i + 1) * QS_SIZE] = q0
+        cs[S_BND1 + i * BS_SIZE : S_BND1 + (i + 1) * BS_SIZE] = b1
+        cs[S_BND2 + i * BS_SIZE : S_BND2 + (i + 1) * BS_SIZE] = b2
     return cs
 
 

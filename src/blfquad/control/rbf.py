@@ -14,6 +14,8 @@ which is stable for every step h (docs/derivation.md, "RBF adaptation").
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from blfquad.compiled import hot
@@ -58,18 +60,25 @@ def rbf_adapt_decay(w: np.ndarray, phi: np.ndarray, eta: float, decay: float, ga
 
 
 def lattice(centres, max_power: int = 16) -> tuple[float, np.ndarray]:
-    """(d, m) with centres = d * m, m integers of magnitude <= max_power, if such a step d exists; else (0, [])."""
+    """(d, m) with centres = d * m, m integers of magnitude <= max_power, if such a step d exists; else (0, []).
+    Memoized (a batch packs the same centres for every run); the array is a fresh copy each call."""
+    step, mult = _lattice(tuple(float(c) for c in np.asarray(centres, dtype=np.float64).ravel()), int(max_power))
+    return step, np.array(mult, dtype=np.float64)
+
+
+@functools.lru_cache(maxsize=256)
+def _lattice(centres: tuple[float, ...], max_power: int) -> tuple[float, tuple[float, ...]]:
     c = np.asarray(centres, dtype=np.float64)
     nz = np.abs(c[c != 0.0])
     if nz.size == 0:
-        return 0.0, np.zeros(0)
+        return 0.0, ()
     for d in sorted(set(nz.tolist())):
         for div in range(1, max_power + 1):
             step = d / div
             m = c / step
             if np.all(np.abs(m - np.round(m)) < 1e-12) and np.max(np.abs(m)) <= max_power:
-                return step, np.round(m)
-    return 0.0, np.zeros(0)
+                return step, tuple(np.round(m).tolist())
+    return 0.0, ()
 
 
 @hot(inline="always")

@@ -151,10 +151,15 @@ def _plain(path: str) -> str:
     return "".join(out)
 
 
-def check_effect(root: BaseModel, varied: frozenset[str] | set[str] = frozenset()) -> None:
+def check_effect(
+    root: BaseModel, varied: frozenset[str] | set[str] = frozenset(), keys: frozenset[str] | None = None
+) -> None:
     """Refuse (``PydanticCustomError``) the first key set to a non-default value, or varied, that has no effect.
-    ``varied``: dotted keys (``disturbance.step``) checked whatever their value."""
-    for owner, path, name in walk(root):
+    ``varied``: dotted keys (``disturbance.step``) checked whatever their value. ``keys``: when given, only these
+    keys (concrete paths, :func:`keys_to_recheck`) are checked, not the whole tree: a batch's run, whose other keys
+    were checked once in its base config and cannot have changed their effect."""
+    fields = walk(root) if keys is None else (_field_at(root, key) for key in sorted(keys))
+    for owner, path, name in fields:
         key = f"{path}.{name}" if path else name
         if name not in owner.model_fields_set and key not in varied and _plain(key) not in varied:
             continue
@@ -167,6 +172,36 @@ def check_effect(root: BaseModel, varied: frozenset[str] | set[str] = frozenset(
             if getattr(owner, name) == default:
                 continue
         raise PydanticCustomError(INERT_ERROR, "{key}: {reason}", {"key": key, "reason": reason})
+
+
+def _field_at(root: BaseModel, key: str) -> tuple[BaseModel, str, str]:
+    """(owner, owner's path, field name) of a concrete dotted key (``disturbance.terms[1].scale``)."""
+    path, _, name = key.rpartition(".")
+    node: Any = root
+    if path:
+        for part in path.split("."):
+            field, _, index = part.partition("[")
+            node = getattr(node, field)
+            if index:
+                node = node[int(index.rstrip("]"))]
+    return node, path, name
+
+
+def keys_to_recheck(base: BaseModel, varied: frozenset[str] | set[str]) -> frozenset[str]:
+    """The keys of ``base`` whose effect can change when the ``varied`` keys (plain dotted paths) change: the
+    varied keys themselves and every key with a condition on one of them. The others keep the effect they have in
+    ``base``."""
+    out = set()
+    for owner, path, name in walk(base):
+        key = f"{path}.{name}" if path else name
+        if key in varied or _plain(key) in varied:
+            out.add(key)
+            continue
+        for alt in conditions(type(owner), name) or []:
+            paths = {_plain(p if "." in p or not path else f"{path}.{p}") for p in alt}
+            if paths & set(varied):
+                out.add(key)
+    return frozenset(out)
 
 
 def inert_paths(root: BaseModel) -> dict[str, str]:

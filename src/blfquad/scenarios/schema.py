@@ -501,9 +501,10 @@ class Config(Strict):
     def _no_setting_without_effect(self, info: ValidationInfo) -> Config:
         """A key set (by any file of the ``inherit`` chain, ``--set`` or Python) to a value other than its default
         while it has no effect is refused (scenarios/effect.py). A validation context ``{"varied": keys}`` checks
-        those keys whatever their value (``--vary``)."""
+        those keys whatever their value (``--vary``); ``{"recheck": keys}`` checks only those keys (a batch's run:
+        effect.keys_to_recheck)."""
         context = info.context if isinstance(info.context, dict) else {}
-        check_effect(self, frozenset(context.get("varied", ())))
+        check_effect(self, frozenset(context.get("varied", ())), context.get("recheck"))
         return self
 
 

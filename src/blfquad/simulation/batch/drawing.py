@@ -20,7 +20,7 @@ import numpy as np
 from pydantic import BaseModel, ValidationError
 
 from blfquad.control import registry
-from blfquad.scenarios.effect import INERT_ERROR, conditions, inert_reason
+from blfquad.scenarios.effect import INERT_ERROR, conditions, inert_reason, keys_to_recheck
 from blfquad.scenarios.loader import (
     ConfigError,
     config_from_dict,
@@ -94,6 +94,8 @@ class RunBuilder:
         # the varied keys of the config: checked for effect whatever their drawn value
         self._varied = frozenset(t.field if t.where == "top" else f"{t.section}.{t.field}" for t in self.targets)
         self._check_effect()
+        # a run's config is checked for effect on these keys only (the others act as in the base config)
+        self._recheck = keys_to_recheck(base_cfg, self._varied)
         self._gains_dump = self.base_gains.model_dump()
         raw_initial = spec.raw.get("initial")
         self._initial_unset = [k for k in ("position", "euler") if k not in (raw_initial or {})]
@@ -266,7 +268,8 @@ class RunBuilder:
                 # when it follows the plant)
                 update["nominal"] = {**self.raw_nominal, **sections.get("nominal", {})}
             prefix = ""
-            cfg = Config.model_validate({**self._fields, **update}, context={"varied": self._varied})
+            context = {"varied": self._varied, "recheck": self._recheck}
+            cfg = Config.model_validate({**self._fields, **update}, context=context)
             prefix = "controller."
             g = type(self.base_gains).model_validate({**self._gains_dump, **gains}) if gains else self.base_gains
         except ValidationError as exc:
