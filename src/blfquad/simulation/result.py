@@ -119,7 +119,9 @@ def trajectory_bytes(rows: np.ndarray, format: str) -> bytes | memoryview:
 
         fields = [pa.field(n, pa.float64(), nullable=False, metadata={"unit": u}) for n, u in cols]
         schema = pa.schema(fields, metadata={"units": json.dumps(dict(cols))})
-        table = pa.Table.from_arrays([pa.array(s) for s in signals], schema=schema)
+        # each column straight from its buffer: pa.array() would import pandas (0.3 s) to check for a Series
+        arrays = [pa.Array.from_buffers(pa.float64(), s.size, [None, pa.py_buffer(s)]) for s in signals]
+        table = pa.Table.from_arrays(arrays, schema=schema)
         sink = pa.BufferOutputStream()
         pq.write_table(table, sink, **PARQUET_OPTIONS)
         return memoryview(sink.getvalue())
