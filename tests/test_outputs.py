@@ -153,3 +153,20 @@ def test_a_signal_while_the_files_are_moved_into_place_waits_until_the_move_is_d
         reached.append("not here")
     assert reached == ["the moves went on"]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+
+
+def test_a_run_and_its_write_import_neither_pandas_nor_matplotlib(tmp_path):
+    """The warm start (issue 14): ``blfquad run`` loads what it flies and writes; pandas (0.25 s to import) and
+    matplotlib are for the figures and ``Result.to_pandas`` only."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from blfquad.cli import main; sys.argv = ['blfquad', 'run', 'paper', '--controller', 'pid', "
+        f"'--set', 'duration_s=0.01', '--out', {str(tmp_path)!r}]\n"
+        "try:\n    main()\nexcept SystemExit as e:\n    assert not e.code, e.code\n"
+        "print(sorted(m for m in ('pandas', 'matplotlib') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout + out.stderr
+    assert (tmp_path / "result.json").exists() and (tmp_path / "trajectory.parquet").exists()
