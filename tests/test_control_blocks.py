@@ -409,3 +409,34 @@ def test_rbf_lattice_basis_equals_the_direct_gaussian_of_eq15():
         rbf_basis(np.array([x0, x1]), centres, 3.0, ref)
         np.testing.assert_allclose(fast, ref, rtol=1e-12, atol=1e-300)
     assert lattice([0.5, np.pi])[0] == 0.0  # no common step: the direct formula is used
+
+
+def test_the_fused_rbf_block_is_the_basis_output_and_update_bit_for_bit():
+    """The hot loop's RBF block (control/rbf.py rbf_fused, its lattice powers made once) against eqs. 15, 28 and
+    32's three separate functions, for Table 2's lattice and a centre set without one."""
+    from blfquad.control.rbf import MAX_POWER, POW_SIZE, lattice, rbf_adapt_decay, rbf_basis_2d, rbf_fused
+
+    rng = np.random.default_rng(7)
+    for centres in ([-10.0, -6.0, -2.0, 0.0, 2.0, 6.0, 10.0], [-16.0, -1.0, 0.0, 3.0, 16.0], [0.5, np.pi]):
+        c = np.asarray(centres)
+        n = c.size
+        step, mult = lattice(c)
+        mmax = int(np.max(np.abs(mult))) if mult.size else 0
+        assert mmax <= MAX_POWER
+        const = np.exp(-c * c / 9.0)
+        # cp: centres, multiples, constants; cs: weights, then the powers' scratch
+        cp = np.concatenate([c, mult if mult.size else np.zeros(n), const])
+        w0 = rng.normal(0.0, 1.0, n)
+        for x0, x1 in [*rng.normal(0, 3, (200, 2)), (15.0, 15.0), (-60.0, 1.0)]:
+            eta = float(rng.normal())
+            cs = np.concatenate([w0, np.zeros(POW_SIZE)])
+            west = rbf_fused(cp, cs, n, x0, x1, 0, 3.0, step, n, 2 * n, 0, eta, 2.2e-4, 6.0, mmax, n)
+            phi = np.empty(n)
+            rbf_basis_2d(x0, x1, c, 3.0, step, mult if mult.size else np.zeros(n), const, phi)
+            expect = 0.0
+            for j in range(n):
+                expect += w0[j] * phi[j]
+            w = w0.copy()
+            rbf_adapt_decay(w, phi, eta, 2.2e-4, 6.0)
+            assert west.hex() == expect.hex()
+            assert [v.hex() for v in cs[:n]] == [v.hex() for v in w]

@@ -291,3 +291,36 @@ def test_clean_monotone_ramp_switches_no_more_than_memoryless(rho, u_min):
     assert np.array_equal(q_h, q_m)
     us = np.concatenate([up, up[::-1]])
     assert changes(run(us, rho, u_min)) <= changes(memoryless(us, rho, u_min))
+
+
+# ---- the level table of the hot path (issue 14): the same outputs and states, bit for bit ----------------------
+def _both(us: np.ndarray, rho: float, u_min: float) -> tuple[list, list]:
+    from blfquad.control.quantizer import quantizer_step_tab, quantizer_table
+
+    table = quantizer_table(rho, u_min)
+    a, b = quantizer_init(), quantizer_init()
+    plain, tabled = [], []
+    for u in us:
+        plain.append((quantizer_step(float(u), rho, u_min, a), *a))
+        tabled.append((quantizer_step_tab(float(u), rho, u_min, b, 0, table, 0), *b))
+    return plain, tabled
+
+
+@settings(max_examples=60, deadline=None)
+@given(rho=rhos, u_min=u_mins, seed=st.integers(0, 2**31 - 1))
+def test_the_level_table_gives_the_computed_outputs_and_states_bit_for_bit(rho, u_min, seed):
+    rng = np.random.default_rng(seed)
+    walk = np.cumsum(rng.normal(0.0, 0.3, 400)) * rng.choice([0.01, 1.0, 100.0])
+    jumps = rng.choice([0.0, 1e-3, 1.0, 1e4, 1e12, 1e40, -1e40, 1e300], 100) * rng.normal(1.0, 0.1, 100)
+    us = np.concatenate([walk, jumps, [0.0, -0.0, u_min, -u_min, np.nan, np.inf, -np.inf, 1.0]])
+    plain, tabled = _both(us, rho, u_min)
+    assert [tuple(float(v).hex() for v in row) for row in plain] == [tuple(float(v).hex() for v in r) for r in tabled]
+
+
+def test_the_level_table_holds_the_levels_and_is_empty_for_refused_parameters():
+    from blfquad.control.quantizer import QT_LEVELS, QT_N, QT_OK, TABLE_LEVELS, quantizer_table
+
+    t = quantizer_table(0.9, 0.1)
+    assert t[QT_OK] == 1.0 and t[QT_N] == TABLE_LEVELS
+    assert np.array_equal(t[QT_LEVELS : QT_LEVELS + 40], quantizer_levels(0.9, 0.1, 40))
+    assert quantizer_table(1.0, 0.1)[QT_OK] == 0.0 and quantizer_table(0.9, 0.0)[QT_OK] == 0.0

@@ -24,7 +24,7 @@ from blfquad.compiled import hot
 from blfquad.control.boundary import BP_SIZE, BS_SIZE, boundary_init, boundary_step_at
 from blfquad.control.command_filter import FP_SIZE, FS_SIZE, filter_advance_at, filter_output_at
 from blfquad.control.extraction import extract_attitude
-from blfquad.control.quantizer import QS_CODE, QS_OUT, QS_SIZE, quantizer_init, quantizer_step_at
+from blfquad.control.quantizer import QS_CODE, QS_OUT, QS_SIZE, QT_SIZE, quantizer_init, quantizer_step_tab
 from blfquad.layout import Layout
 from blfquad.plant.mixing import inputs_to_forces
 from blfquad.plant.params import P_SIZE
@@ -53,12 +53,13 @@ HEADER = Layout(
         ("TRIG_REL", 1, "relative rule: delta_t of |Q(u) - v| >= delta_t |v| + m; fixed rule: unused"),
         ("TRIG_ABS", 1, "relative rule: m; fixed rule: the threshold m of |Q(u) - v| >= m"),
         ("FROM_K", 1, "first control sample the running metrics count (metrics.from_s)"),
+        ("QTAB", QT_SIZE, "the quantizer's level table for RHO and UMIN (control/quantizer.py quantizer_table)"),
     ],
     size="H_SIZE",
 )
 (
     H_DT, H_QON, H_QPLACE, H_RHO, H_UMIN, H_U3MIN, H_TILT, H_U1MAX, H_U1MIN, H_G, H_ATTF, H_VEH, H_BND1, H_BND2,
-    H_BSCALE, H_TRIG, H_TRIG_REL, H_TRIG_ABS, H_FROM_K, H_SIZE
+    H_BSCALE, H_TRIG, H_TRIG_REL, H_TRIG_ABS, H_FROM_K, H_QTAB, H_SIZE
 ) = HEADER.offsets()
 HEADER.check(globals())
 
@@ -179,7 +180,7 @@ def quantize(i: int, u: float, cp: np.ndarray, cs: np.ndarray) -> float:
         return u
     o = S_Q + i * QS_SIZE
     before = cs[o + QS_OUT]
-    q = quantizer_step_at(u, cp[H_RHO], cp[H_UMIN], cs, o)
+    q = quantizer_step_tab(u, cp[H_RHO], cp[H_UMIN], cs, o, cp, H_QTAB)
     if cp[H_TRIG] != 0.0:
         return trigger_send(i, q, cp, cs, o)
     if q != before:

@@ -51,7 +51,7 @@ from blfquad.control.common import (
     init_common_state,
     position_stage,
 )
-from blfquad.control.rbf import lattice, rbf_fused
+from blfquad.control.rbf import POW_SIZE, lattice, rbf_fused
 from blfquad.control.spec import ControllerSpec, Start
 from blfquad.errors import ConfigError
 from blfquad.layout import Layout
@@ -112,12 +112,13 @@ PARAMS = Layout(
         ("RCONST", MAX_NODES, "MAX_NODES x exp(-A_j^2/B^2)"),
         ("WRATE", 6, "6 x rate-loop bandwidth omega_i of ftaqc-lag's delta_i rule (0: eq. 37's delta_i)"),
         ("DMAX", 6, "6 caps of that delta_i (the residual of eq. 41)"),
+        ("RMMAX", 1, "the largest |lattice multiple| (the powers rbf_fused makes)"),
     ],
     size="CP_SIZE",
 )
 (
     F_K1, F_K2, F_KD, F_DELTA, F_CHI, F_GAMMA, F_FP, F_KAPPA, F_NRBF, F_WIDTH, F_CENTRES, F_GRAV, F_COMP, F_RBF,
-    F_SIGN, F_EK1, F_EK2, F_EW, F_RSTEP, F_RMULT, F_RCONST, F_WRATE, F_DMAX, CP_SIZE
+    F_SIGN, F_EK1, F_EK2, F_EW, F_RSTEP, F_RMULT, F_RCONST, F_WRATE, F_DMAX, F_RMMAX, CP_SIZE
 ) = PARAMS.offsets()
 PARAMS.check(globals())
 
@@ -130,12 +131,11 @@ STATE = Layout(
         ("Q1", 6, "q_{i,1}, eq. 25"),
         ("Q2", 6, "q_{i,2}, eq. 33"),
         ("W", 6 * MAX_NODES, "6 x MAX_NODES weights"),
-        ("PHI", MAX_NODES, "scratch: basis values"),
-        ("X", 2, "scratch: network input"),
+        ("POW", POW_SIZE, "scratch: the lattice's powers r^m of the RBF block (control/rbf.py rbf_fused)"),
     ],
     size="CS_SIZE",
 )
-(G_FS, G_Q1, G_Q2, G_W, G_PHI, G_X, CS_SIZE) = STATE.offsets()
+(G_FS, G_Q1, G_Q2, G_W, G_POW, CS_SIZE) = STATE.offsets()
 STATE.check(globals())
 
 BARRIER_EPS = 1e-9  # floor on Phi^2 - z^2 relative to Phi^2, so a violated barrier stays finite (and is counted)
@@ -171,6 +171,7 @@ def pack_ftaqc(header: np.ndarray, g, cfg) -> np.ndarray:
     step, mult = lattice(g.rbf_centres)
     cp[F_RSTEP] = step
     cp[F_RMULT : F_RMULT + len(mult)] = mult
+    cp[F_RMMAX] = float(np.max(np.abs(mult))) if len(mult) else 0.0
     cent = np.asarray(g.rbf_centres, dtype=np.float64)
     cp[F_RCONST : F_RCONST + len(cent)] = np.exp(-cent * cent / (g.rbf_width * g.rbf_width))
     cp[F_WRATE : F_WRATE + 6] = getattr(g, "rate_bandwidth", [0.0] * 6)  # ftaqc: eq. 37's constant delta_i
@@ -263,6 +264,8 @@ def ftaqc_channel(
             eta,
             cp[F_EW + i],
             cp[F_GAMMA + i],
+            int(cp[F_RMMAX]),
+            G_POW,
         )
     # step 7: intermediate law (eq. 31, corrected cross term)
     big_delta = k2 * e2 + cp[F_SIGN] * d2 * z1 / d1 + kd * eta + west + f_known - z2 * phi2d / phi2 - xi_dot

@@ -55,6 +55,8 @@ __all__ = [
     "quantizer_init",
     "quantizer_levels",
     "quantizer_step",
+    "quantizer_step_tab",
+    "quantizer_table",
 ]
 
 # ---- the state of one quantizer channel (QS_SIZE values) ----
@@ -70,7 +72,26 @@ STATE = Layout(
 QS_CODE, QS_OUT, QS_SIZE = STATE.offsets()
 STATE.check(globals())
 
+# ---- the level table a controller's header carries (QT_SIZE values): what the slow path would recompute ----
+TABLE_LEVELS = 256  # levels u_1..u_256 tabulated (rho = 0.9, u_min = 0.1: up to 3.6e10); beyond, computed
+TABLE = Layout(
+    "QT_",
+    0,
+    [
+        ("OK", 1, "1: the table below holds for this rho and u_min; 0: none (every value computed)"),
+        ("LOG_RHO", 1, "log(rho)"),
+        ("LOG_UMIN", 1, "log(u_min)"),
+        ("LOG_1PD", 1, "log(1 + delta)"),
+        ("N", 1, "levels tabulated"),
+        ("LEVELS", TABLE_LEVELS, "u_n = rho^(1-n) u_min, n = 1..N, as _level computes them"),
+    ],
+    size="QT_SIZE",
+)
+QT_OK, QT_LOG_RHO, QT_LOG_UMIN, QT_LOG_1PD, QT_N, QT_LEVELS, QT_SIZE = TABLE.offsets()
+TABLE.check(globals())
+
 _MAX_FIX = 4  # bound on the rounding correction of the log-computed level index
+_NO_TABLE = np.zeros(QT_SIZE)  # an empty table (QT_OK = 0): every logarithm and level computed
 
 
 @hot()
@@ -92,26 +113,61 @@ def _level(n: int, rho: float, u_min: float) -> float:
 
 
 @hot()
-def _index(a: float, c: float, rho: float, u_min: float) -> int:
-    """The ``n >= 1`` with ``u_n/c < a <= u_{n+1}/c`` (``n = 1`` for ``a <= u_1/c``), ``c >= 1``.
+def _level_t(n: int, rho: float, u_min: float, t: np.ndarray, ot: int) -> float:
+    """:func:`_level` from the table at ``t[ot:]`` when it holds level n (the same value: the table was filled
+    by :func:`_level` itself), else computed."""
+    if t[ot + QT_OK] != 0.0 and 1 <= n <= t[ot + QT_N]:
+        return t[ot + QT_LEVELS + n - 1]
+    return _level(n, rho, u_min)
+
+
+@hot()
+def _index_t(a: float, c_is_1pd: bool, rho: float, u_min: float, delta: float, t: np.ndarray, ot: int) -> int:
+    """The ``n >= 1`` with ``u_n/c < a <= u_{n+1}/c`` (``n = 1`` for ``a <= u_1/c``), ``c = 1`` or ``c = 1 +
+    delta``.
 
     Computed directly from logarithms (no overflow of ``a c``), then corrected for rounding by comparing with
-    the levels themselves, so that it agrees exactly with the band tests of :func:`quantizer_step`.
+    the levels themselves, so that it agrees exactly with the band tests of :func:`quantizer_step`. The
+    logarithms of the constants and the levels come from the table at ``t[ot:]`` when it has them (the same
+    values, computed once), else they are computed here.
     """
-    k = (math.log(a) + math.log(c) - math.log(u_min)) / -math.log(rho)
-    if not k < 4.0e15:  # far beyond any level a float can reach; keeps the int conversion defined
+    c = 1.0 + delta if c_is_1pd else 1.0
+    if t[ot + QT_OK] != 0.0:
+        lc = t[ot + QT_LOG_1PD] if c_is_1pd else 0.0
+        k = (math.log(a) + lc - t[ot + QT_LOG_UMIN]) / -t[ot + QT_LOG_RHO]
+    else:
+        k = (math.log(a) + math.log(c) - math.log(u_min)) / -math.log(rho)
+    if not k < 4.0e15:
         k = 4.0e15
     n = int(math.ceil(k))
     if n < 1:
         n = 1
     for _ in range(_MAX_FIX):
-        if n > 1 and a <= _level(n, rho, u_min) / c:
+        if n > 1 and a <= _level_t(n, rho, u_min, t, ot) / c:
             n -= 1
-        elif a > _level(n + 1, rho, u_min) / c:
+        elif a > _level_t(n + 1, rho, u_min, t, ot) / c:
             n += 1
         else:
             break
     return n
+
+
+@hot()
+def quantizer_table_into(rho: float, u_min: float, t: np.ndarray, ot: int) -> None:
+    """Fill the level table at ``t[ot:]`` (``QT_SIZE`` values) for ``rho`` and ``u_min`` (left empty, ``QT_OK``
+    = 0, for values the quantizer refuses)."""
+    for j in range(QT_SIZE):
+        t[ot + j] = 0.0
+    if not (0.0 < rho < 1.0 and u_min > 0.0):
+        return
+    delta = (1.0 - rho) / (1.0 + rho)
+    t[ot + QT_LOG_RHO] = math.log(rho)
+    t[ot + QT_LOG_UMIN] = math.log(u_min)
+    t[ot + QT_LOG_1PD] = math.log(1.0 + delta)
+    t[ot + QT_N] = TABLE_LEVELS
+    for n in range(1, TABLE_LEVELS + 1):
+        t[ot + QT_LEVELS + n - 1] = _level(n, rho, u_min)
+    t[ot + QT_OK] = 1.0
 
 
 @hot()
@@ -122,7 +178,9 @@ def _set(qs: np.ndarray, code: int, out: float) -> float:
 
 
 @hot()
-def _rising(a: float, s: float, rho: float, u_min: float, delta: float, qs: np.ndarray) -> float:
+def _rising(
+    a: float, s: float, rho: float, u_min: float, delta: float, qs: np.ndarray, t: np.ndarray, ot: int
+) -> float:
     """Output of eq. 4's rising rows for ``|u| = a``.
 
     ``u_n`` on ``(u_n, u_n/(1-delta)]``, ``u_n (1+delta)`` on ``(u_n/(1-delta), u_{n+1}]``, 0 below ``u_min``
@@ -130,21 +188,23 @@ def _rising(a: float, s: float, rho: float, u_min: float, delta: float, qs: np.n
     """
     if a < u_min:
         return _set(qs, 0, 0.0)
-    n = _index(a, 1.0, rho, u_min)
-    un = _level(n, rho, u_min)
+    n = _index_t(a, False, rho, u_min, delta, t, ot)
+    un = _level_t(n, rho, u_min, t, ot)
     if a <= un / (1.0 - delta):
         return _set(qs, 2 * n - 1, s * un)
     return _set(qs, 2 * n, s * un * (1.0 + delta))
 
 
 @hot()
-def _falling(a: float, s: float, rho: float, u_min: float, delta: float, qs: np.ndarray) -> float:
+def _falling(
+    a: float, s: float, rho: float, u_min: float, delta: float, qs: np.ndarray, t: np.ndarray, ot: int
+) -> float:
     """Output of eq. 4's falling rows for ``|u| = a``: 0 on ``[0, u_min/(1+delta)]``, ``u_n`` on
     ``(u_n/(1+delta), u_n]``, ``u_n (1+delta)`` on ``(u_n, u_n/(1-delta)]``."""
     if a <= u_min / (1.0 + delta):
         return _set(qs, 0, 0.0)
-    n = _index(a, 1.0 + delta, rho, u_min)  # u_n/(1+delta) < a <= u_{n+1}/(1+delta)
-    un = _level(n, rho, u_min)
+    n = _index_t(a, True, rho, u_min, delta, t, ot)  # u_n/(1+delta) < a <= u_{n+1}/(1+delta)
+    un = _level_t(n, rho, u_min, t, ot)
     if a <= un:
         return _set(qs, 2 * n - 1, s * un)
     return _set(qs, 2 * n, s * un * (1.0 + delta))
@@ -171,6 +231,13 @@ def quantizer_step(u: float, rho: float, u_min: float, qs: np.ndarray) -> float:
 @hot(inline="always")
 def quantizer_step_at(u: float, rho: float, u_min: float, s: np.ndarray, o: int) -> float:
     """:func:`quantizer_step` on the state at ``s[o:]`` (read in place; sliced only when the output changes)."""
+    return quantizer_step_tab(u, rho, u_min, s, o, _NO_TABLE, 0)
+
+
+@hot(inline="always")
+def quantizer_step_tab(u: float, rho: float, u_min: float, s: np.ndarray, o: int, t: np.ndarray, ot: int) -> float:
+    """:func:`quantizer_step_at` with the level table at ``t[ot:]`` (:func:`quantizer_table_into`) for the slow
+    path: the same outputs and states, bit for bit, without recomputing the logarithms and powers."""
     q = s[o + QS_OUT]
     if s[o + QS_CODE] > 0.0 and (u > 0.0) == (q > 0.0) and 0.0 < rho < 1.0:
         a = abs(u)
@@ -178,7 +245,7 @@ def quantizer_step_at(u: float, rho: float, u_min: float, s: np.ndarray, o: int)
         delta = (1.0 - rho) / (1.0 + rho)
         if aq / (1.0 + delta) * (1.0 + 1e-12) < a < aq / (1.0 - delta) * (1.0 - 1e-12):
             return q
-    return quantizer_update(u, rho, u_min, s[o : o + QS_SIZE])
+    return quantizer_update_tab(u, rho, u_min, s[o : o + QS_SIZE], t, ot)
 
 
 # out of line on purpose (the slow path): forceinline=False is explicit, else a forceinline caller that
@@ -192,6 +259,12 @@ def quantizer_update(u: float, rho: float, u_min: float, qs: np.ndarray) -> floa
     infinite ``u`` is returned as is and leaves the state unchanged (the engine detects non-finite commands);
     invalid ``rho`` or ``u_min`` give NaN.
     """
+    return quantizer_update_tab(u, rho, u_min, qs, _NO_TABLE, 0)
+
+
+@hot(forceinline=False)
+def quantizer_update_tab(u: float, rho: float, u_min: float, qs: np.ndarray, t: np.ndarray, ot: int) -> float:
+    """:func:`quantizer_update` with the level table at ``t[ot:]`` (an empty one: every value computed)."""
     if not (0.0 < rho < 1.0 and u_min > 0.0):
         return math.nan
     a = abs(u)
@@ -204,22 +277,29 @@ def quantizer_update(u: float, rho: float, u_min: float, qs: np.ndarray) -> floa
     if code <= 0:  # dead zone, held on [0, u_min)
         if a < u_min:
             return _set(qs, 0, 0.0)
-        return _rising(a, s, rho, u_min, delta, qs)
+        return _rising(a, s, rho, u_min, delta, qs, t, ot)
     if (u > 0.0) != (q > 0.0):  # sign change (or u = 0): |u| fell through zero, then rises
-        return _rising(a, s, rho, u_min, delta, qs)
+        return _rising(a, s, rho, u_min, delta, qs, t, ot)
     n = (code + 1) // 2
-    un = _level(n, rho, u_min)
+    un = _level_t(n, rho, u_min, t, ot)
     if code % 2 == 1:  # output u_n, held on (u_n/(1+delta), u_n/(1-delta)]
         lo = un / (1.0 + delta)
         hi = un / (1.0 - delta)
     else:  # output u_n (1+delta), held on (u_n, u_{n+1}]
         lo = un
-        hi = _level(n + 1, rho, u_min)
+        hi = _level_t(n + 1, rho, u_min, t, ot)
     if a > hi:
-        return _rising(a, s, rho, u_min, delta, qs)
+        return _rising(a, s, rho, u_min, delta, qs, t, ot)
     if a <= lo:
-        return _falling(a, s, rho, u_min, delta, qs)
+        return _falling(a, s, rho, u_min, delta, qs, t, ot)
     return q
+
+
+def quantizer_table(rho: float, u_min: float) -> np.ndarray:
+    """The level table (``QT_SIZE`` values) of ``rho`` and ``u_min`` for :func:`quantizer_step_tab`."""
+    t = np.zeros(QT_SIZE)
+    quantizer_table_into(float(rho), float(u_min), t, 0)
+    return t
 
 
 def quantizer_levels(rho: float, u_min: float, n: int) -> np.ndarray:

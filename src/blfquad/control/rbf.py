@@ -122,6 +122,10 @@ def rbf_basis_2d(
         out[j] = base * p * const[j]
 
 
+MAX_POWER = 16  # lattice multiples |m_j| <= MAX_POWER (lattice's max_power)
+POW_SIZE = 2 * (MAX_POWER + 1)  # the scratch of rbf_fused: r^0..r^MAX_POWER, then r^-0..r^-MAX_POWER
+
+
 @hot(inline="always")
 def rbf_fused(
     cp: np.ndarray,
@@ -138,12 +142,16 @@ def rbf_fused(
     eta: float,
     decay: float,
     gamma: float,
+    mmax: int,
+    o_pow: int,
 ) -> float:
     """The hot loop's RBF block for one channel, in one pass over the nodes: the basis of eq. 15 (as
     :func:`rbf_basis_2d`), the output W^T phi with the weights before this sample's update (:func:`rbf_output`),
     and the exact update of eq. 32 (:func:`rbf_adapt_decay`). Parameters (centres, lattice multiples,
     exp(-A_j^2/B^2)) are read from ``cp`` and the weights from ``cs`` at the given offsets, without slicing;
-    the arithmetic is the same, operation for operation, as the three separate functions."""
+    the arithmetic is the same, operation for operation, as the three separate functions. The powers r^m of the
+    lattice are made once, up to ``mmax`` (the largest |m_j|), into the scratch ``cs[o_pow:o_pow + POW_SIZE]``,
+    by the same repeated products as :func:`rbf_basis_2d`'s (so the same values)."""
     inv = 1.0 / (width * width)
     arg = step * (x0 + x1) * inv
     gain = (1.0 - decay) * eta / gamma
@@ -161,12 +169,19 @@ def rbf_fused(
     base = np.exp(-(x0 * x0 + x1 * x1) * 0.5 * inv)
     r = np.exp(arg)
     rinv = 1.0 / r
+    neg = o_pow + MAX_POWER + 1
+    pp = 1.0
+    pn = 1.0
+    cs[o_pow] = 1.0
+    cs[neg] = 1.0
+    for k in range(1, mmax + 1):
+        pp *= r
+        pn *= rinv
+        cs[o_pow + k] = pp
+        cs[neg + k] = pn
     for j in range(n):
         m = int(cp[o_mult + j])
-        f = r if m > 0 else rinv
-        p = 1.0
-        for _ in range(abs(m)):
-            p *= f
+        p = cs[o_pow + m] if m > 0 else cs[neg - m]
         ph = base * p * cp[o_const + j]
         wj = cs[o_w + j]
         west += wj * ph

@@ -9,6 +9,7 @@ import numpy as np
 from blfquad.control import common as cm
 from blfquad.control.boundary import BP_SIZE, boundary_params
 from blfquad.control.command_filter import filter_params
+from blfquad.control.quantizer import QT_SIZE, quantizer_table
 from blfquad.plant import sensing as sn
 from blfquad.plant.params import P_FAULT_EFF, P_FAULT_ROTOR, P_FAULT_T, P_SENS, P_SIZE, Vehicle
 from blfquad.scenarios.disturbance import pack_disturbance_table
@@ -56,6 +57,7 @@ def pack_header(cfg: Config, att_ref_wn: float, att_ref_damping: float) -> np.nd
     h[cm.H_QPLACE] = 0.0 if cfg.quantizer.placement == "channels" else 1.0
     h[cm.H_RHO] = cfg.quantizer.rho
     h[cm.H_UMIN] = cfg.quantizer.u_min
+    h[cm.H_QTAB : cm.H_QTAB + QT_SIZE] = quantizer_table(cfg.quantizer.rho, cfg.quantizer.u_min)
     h[cm.H_U3MIN] = cfg.limits.u3_min
     h[cm.H_TILT] = cfg.limits.tilt_max_rad
     h[cm.H_U1MAX] = 4.0 * nominal.rotor_thrust_max / nominal.mass
