@@ -47,17 +47,48 @@ def cli_run(controller: str, cache_dir: str, out_dir: str) -> tuple[float, str]:
     return time.perf_counter() - t0, proc.stderr
 
 
+NUMBA_FLOOR = """
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def f(x):
+    return x + 1.0
+"""
+
+
+def numba_floor(repeat: int = 5) -> float:
+    """The least a warm start can cost with numba here: a fresh Python process that imports numba and calls one
+    cached trivial function (numba's import and its first-call initialisation), best of ``repeat``, wall s."""
+    best = np.inf
+    with tempfile.TemporaryDirectory() as tmp:
+        with open(os.path.join(tmp, "floor_mod.py"), "w") as fh:
+            fh.write(NUMBA_FLOOR)
+        code = f"import sys; sys.path.insert(0, {tmp!r}); import floor_mod; floor_mod.f(1.0)"
+        env = dict(os.environ, NUMBA_CACHE_DIR=tmp)
+        subprocess.run([sys.executable, "-c", code], env=env, check=True)  # compiles and caches
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-c", code], env=env, check=True)
+            best = min(best, time.perf_counter() - t0)
+    return best
+
+
 def cold_starts(controllers: list[str]) -> None:
     """Each controller in its own empty cache folder: a cold run, a warm run, then import + simulate alone."""
+    print(f"the warm-start floor: python + import numba + one cached numba call, best of 5: {numba_floor():.2f} s")
     print("cold start, each controller in its own empty cache (blfquad run paper --set duration_s=1, wall):")
     for c in controllers:
         with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
             first, said = cli_run(c, cache, out)
-            second, quiet = cli_run(c, cache, out)
+            warm_runs = [cli_run(c, cache, out) for _ in range(3)]  # the warm start: best of 3
+            second, quiet = min(warm_runs)
             imp, fly = cold(c, cache)
         line = next((ln for ln in said.splitlines() if "compiling" in ln), "(no compile line)")
-        print(f"  {c:9s} cold {first:6.1f} s | warm {second:5.2f} s (import {imp:.2f} s + first 60-s simulate "
-              f"{fly:.2f} s in a third process) | stderr: {line}" + ("" if not quiet.strip() else " | warm stderr!"))
+        print(f"  {c:9s} cold {first:6.1f} s | warm (best of 3) {second:5.2f} s (import {imp:.2f} s + first 60-s "
+              f"simulate {fly:.2f} s in a third process) | stderr: {line}"
+              + ("" if not quiet.strip() else " | warm stderr!"))
 
 
 def plant_only(n: int, repeat: int) -> float:
@@ -81,20 +112,8 @@ def plant_only(n: int, repeat: int) -> float:
     return n / best
 
 
-def warm(controller: str, repeat: int) -> tuple[float, int]:
-    import blfquad
-
-    blfquad.simulate("paper", controller, log=False, sets=["duration_s=1"])
-    best, n = np.inf, 0
-    for _ in range(repeat):
-        r = blfquad.simulate("paper", controller, log=False)
-        best = min(best, r.wall_time_s)
-        n = r.samples
-    return n / best, n
-
-
 def main() -> None:
-    repeat = int(sys.argv[sys.argv.index("--repeat") + 1]) if "--repeat" in sys.argv else 5
+    repeat = int(sys.argv[sys.argv.index("--repeat") + 1]) if "--repeat" in sys.argv else 15
     names = sys.argv[sys.argv.index("--cold") + 1] if "--cold" in sys.argv else "pid,ftaqc,fls-pid,se3,ftaqc-lag"
     cold_controllers = [] if names == "none" else names.split(",")
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
@@ -102,17 +121,37 @@ def main() -> None:
     import numba
 
     print(f"numba {numba.__version__}; paper preset, 60 s at 1 ms control = 60,000 closed-loop steps per run")
-    floor = plant_only(60000, repeat)
-    print(f"plant-only loop (RK4, eq. 1, no controller): {floor:,.0f} steps/s")
     if cold_controllers:
         cold_starts(cold_controllers)
-    rates = {}
-    for c in ("pid", "fls-pid", "se3", "ftaqc", "ftaqc-lag"):
-        rate, n = warm(c, repeat)
-        rates[c] = rate
+    floor, rates = interleaved(("pid", "fls-pid", "se3", "ftaqc", "ftaqc-lag"), repeat)
+    print(f"warm, best of {repeat} rounds, each round the plant-only loop and every controller in turn (so a slow "
+          "spell of the machine hits all alike)")
+    print(f"plant-only loop (RK4, eq. 1, no controller): {floor:,.0f} steps/s")
+    for c, rate in rates.items():
         print(f"{c:9s} warm {rate:12,.0f} steps/s ({floor / rate:4.1f}x the plant-only time)")
     ratio = rates["ftaqc-lag"] / rates["ftaqc"]
     print(f"ftaqc-lag / ftaqc: {ratio:.2f} of ftaqc's steps per second (target >= 2/3)")
+    print(f"targets: ftaqc >= 1,000,000 steps/s ({rates['ftaqc']:,.0f}); within 3x of the plant-only loop "
+          f"({floor / rates['ftaqc']:.2f}x)")
+
+
+def interleaved(controllers: tuple[str, ...], repeat: int) -> tuple[float, dict[str, float]]:
+    """(plant-only steps/s, {controller: steps/s}), each the best of ``repeat`` rounds; a round flies the
+    plant-only loop and then each controller once (the engine's own wall time, Result.wall_time_s)."""
+    import blfquad
+
+    for c in controllers:
+        blfquad.simulate("paper", c, log=False, sets=["duration_s=1"])
+    plant_only(10, 1)
+    floor = 0.0
+    rates = dict.fromkeys(controllers, 0.0)
+    for _ in range(repeat):
+        floor = max(floor, plant_only(60000, 1))
+        for c in controllers:
+            r = blfquad.simulate("paper", c, log=False)
+            rates[c] = max(rates[c], r.samples / r.wall_time_s)
+    return floor, rates
+
 
 if __name__ == "__main__":
     main()

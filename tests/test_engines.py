@@ -11,6 +11,8 @@ import sys
 import numba
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import blfquad
 from blfquad.compiled import counts_references
@@ -196,3 +198,21 @@ def test_a_warm_run_prints_no_compile_line():
         capture_output=True, text=True, check=True,
     )  # fmt: skip
     assert "compiling" not in proc.stderr, proc.stderr
+
+
+@settings(max_examples=3000, deadline=None)
+@given(
+    phi=st.floats(1e-300, 1e300),
+    frac=st.floats(-2.0, 2.0),
+    m=st.floats(-1e3, 1e3),
+    wiggle=st.integers(-8, 8),
+)
+def test_the_margin_division_is_skipped_only_where_it_cannot_lower_the_minimum(phi, frac, m, wiggle):
+    """record_sample's shortcut (engine.new_minimum_possible): when it says no new minimum, the margin (phi -
+    |z|)/phi is >= the running minimum, so skipping the division keeps the minimum bit for bit. The cases sit at
+    the edge: d within a few ulps of m phi."""
+    d = float(np.nextafter(m * phi, np.inf if wiggle > 0 else -np.inf)) if wiggle else frac * phi
+    for _ in range(abs(wiggle)):
+        d = float(np.nextafter(d, np.inf if wiggle > 0 else -np.inf))
+    if not en.new_minimum_possible(d, phi, m):
+        assert d / phi >= m

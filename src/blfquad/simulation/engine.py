@@ -182,6 +182,17 @@ def tracking_errors(x: np.ndarray, ref: np.ndarray, out: np.ndarray, e: np.ndarr
     e[5] = x[5] - ref[9]
 
 
+@hot(inline="always")
+def new_minimum_possible(d: float, phi: float, m: float) -> bool:
+    """False only when the margin d / phi cannot be below the running minimum m: d exceeds m phi by more than
+    the rounding of the product (a relative 1e-15, and 1e-300 for the subnormals), so d / phi > m exactly and its
+    rounded quotient is >= m. Then the division is skipped; the minimum kept is the same, bit for bit."""
+    if not (phi > 0.0 and m < np.inf):
+        return True
+    t = m * phi
+    return not d > t + abs(t) * 1e-15 + 1e-300
+
+
 @hot(forceinline=True)
 def record_sample(
     k: int,
@@ -242,10 +253,11 @@ def record_sample(
             (e2_raw, out[OUT_PHI2 + i], True),
         ):
             if np.isfinite(phi):
-                margin = (phi - abs(z)) / phi
                 slot = R_MIN_MARGIN_RAW if raw else R_MIN_MARGIN
-                if margin < res[slot]:
-                    res[slot] = margin
+                if new_minimum_possible(phi - abs(z), phi, res[slot]):
+                    margin = (phi - abs(z)) / phi
+                    if margin < res[slot]:
+                        res[slot] = margin
                 if not abs(z) < phi:
                     if raw:
                         viol_raw = True
