@@ -441,3 +441,28 @@ def test_phi_never_below_floor_nor_non_finite_for_random_params_and_errors(bp, z
         tk = ts[i]
         dense = np.linspace(tk, tk + bp[bd.BP_DT], 201)[:-1]
         assert min(boundary_eval(x, bp, after)[0] for x in dense) >= floor - 1e-12
+
+
+@pytest.mark.parametrize("adapt", [False, True])
+def test_channels_sharing_a_boundary_that_never_adjusts_share_its_values_bit_for_bit(adapt):
+    """boundary_step_shared (issue 14): six channels on one parameter set; without adjustment they read one
+    evaluation per t from the memo, and every value equals the channel's own boundary_step_at, bit for bit; with
+    adjustment each channel keeps its own (different z, different branches)."""
+    from blfquad.control.boundary import MEMO_SIZE, boundary_step_shared
+
+    bp = bd.boundary_params(adapt=adapt)
+    n = bd.BS_SIZE
+    shared = np.concatenate([np.concatenate([bd.boundary_init(bp)] * 6), np.full(MEMO_SIZE, -np.inf)])
+    own = np.concatenate([bd.boundary_init(bp)] * 6)
+    rng = np.random.default_rng(1)
+    memo = 6 * n
+    for k in range(4000):
+        t = k * 1e-3
+        for i in range(6):
+            z = abs(rng.normal(0.0, 0.05 * (i + 1)))
+            a = boundary_step_shared(t, z, bp, 0, shared, i * n, memo)
+            b = bd.boundary_step_at(t, z, bp, 0, own, i * n)
+            assert (a[0].hex(), a[1].hex()) == (b[0].hex(), b[1].hex()), (t, i)
+    assert np.array_equal(shared[:memo], own)
+    assert (shared[memo] == 3.999) != adapt  # the memo is used (and last set at the last t) only without adjustment
+    assert (own[bd.BS_M] > 0) == adapt  # with adjustment the channels' boundaries did adjust (each its own)

@@ -361,6 +361,29 @@ def boundary_step_at(t: float, z_abs: float, p: np.ndarray, o_bp: int, s: np.nda
     return boundary_update(t, z_abs, p[o_bp : o_bp + BP_SIZE], s[o_bs : o_bs + BS_SIZE])
 
 
+MEMO_SIZE = 3  # the shared evaluation of a boundary that never adjusts: t, Phi, Phi_dot (unscaled)
+
+
+@hot(inline="always")
+def boundary_step_shared(
+    t: float, z_abs: float, p: np.ndarray, o_bp: int, s: np.ndarray, o_bs: int, o_memo: int
+) -> tuple[float, float]:
+    """:func:`boundary_step_at` for one of several channels that share the parameters at ``p[o_bp:]``. A boundary
+    that never adjusts (``BP_ADAPT = 0``) has, on every channel, the state it started with, so ``(Phi,
+    Phi_dot)`` depend on t alone: the first channel to ask at t evaluates them, the others read them back from
+    the memo ``s[o_memo:o_memo + MEMO_SIZE]`` (the same values, bit for bit). A boundary that adjusts is each
+    channel's own."""
+    if p[o_bp + BP_ADAPT] != 0.0:
+        return boundary_step_at(t, z_abs, p, o_bp, s, o_bs)
+    if s[o_memo] == t:
+        return s[o_memo + 1], s[o_memo + 2]
+    phi, phid = boundary_step_at(t, z_abs, p, o_bp, s, o_bs)
+    s[o_memo] = t
+    s[o_memo + 1] = phi
+    s[o_memo + 2] = phid
+    return phi, phid
+
+
 # out of line on purpose (the slow path): forceinline=False is explicit, else a forceinline caller that
 # compiles it first would hand it its flag (numba inherits unset flags from the caller being compiled)
 @hot(forceinline=False)

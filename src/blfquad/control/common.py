@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from blfquad.compiled import hot
-from blfquad.control.boundary import BP_SIZE, BS_SIZE, boundary_init, boundary_step_at
+from blfquad.control.boundary import BP_SIZE, BS_SIZE, MEMO_SIZE, boundary_init, boundary_step_at
 from blfquad.control.command_filter import FP_SIZE, FS_SIZE, filter_advance_at, filter_output_at
 from blfquad.control.extraction import extract_attitude
 from blfquad.control.quantizer import QS_CODE, QS_OUT, QS_SIZE, QT_SIZE, quantizer_init, quantizer_step_tab
@@ -76,6 +76,7 @@ STATE_HEADER = Layout(
         ("ATTF", 2 * FS_SIZE, "2 attitude reference filters (phi_d, theta_d)"),
         ("BND1", 6 * BS_SIZE, "6 boundary states for Phi_{i,1}"),
         ("BND2", 6 * BS_SIZE, "6 boundary states for Phi_{i,2}"),
+        ("BND2_MEMO", MEMO_SIZE, "Phi_{i,2} shared by the channels while it never adjusts (boundary_step_shared)"),
         ("HELD", 6, "6 values the vehicle holds (the last ones sent; with a trigger only)"),
         ("TX", 6, "6 transmissions per quantizer slot (their sum is S_TRANS)"),
         ("HIST", 6 * HIST_BINS, "6 x HIST_BINS counts of the transmitted levels by signed code (HIST_HALF + s code)"),
@@ -83,7 +84,7 @@ STATE_HEADER = Layout(
     size="S_SIZE",
 )
 (
-    S_TRANS, S_Q, S_ATTF, S_BND1, S_BND2, S_HELD, S_TX, S_HIST, S_SIZE
+    S_TRANS, S_Q, S_ATTF, S_BND1, S_BND2, S_BND2_MEMO, S_HELD, S_TX, S_HIST, S_SIZE
 ) = STATE_HEADER.offsets()
 STATE_HEADER.check(globals())
 
@@ -121,6 +122,7 @@ def init_common_state(cp: np.ndarray, size: int) -> np.ndarray:
         cs[S_Q + i * QS_SIZE : S_Q + (i + 1) * QS_SIZE] = q0
         cs[S_BND1 + i * BS_SIZE : S_BND1 + (i + 1) * BS_SIZE] = b1
         cs[S_BND2 + i * BS_SIZE : S_BND2 + (i + 1) * BS_SIZE] = b2
+    cs[S_BND2_MEMO] = -np.inf  # no time yet (a flight starts at t = 0)
     return cs
 
 

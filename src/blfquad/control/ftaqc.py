@@ -30,7 +30,7 @@ import numpy as np
 from pydantic import Field
 
 from blfquad.compiled import hot
-from blfquad.control.boundary import BS_SIZE, boundary_eval, boundary_init, boundary_step_at
+from blfquad.control.boundary import BS_SIZE, boundary_eval, boundary_init, boundary_step_at, boundary_step_shared
 from blfquad.control.command_filter import FP_SIZE, FS_SIZE, filter_advance_at, filter_output_at, filter_params
 from blfquad.control.common import (
     H_BND1,
@@ -46,6 +46,7 @@ from blfquad.control.common import (
     OUT_Z2,
     S_BND1,
     S_BND2,
+    S_BND2_MEMO,
     S_SIZE,
     attitude_stage,
     init_common_state,
@@ -238,7 +239,7 @@ def ftaqc_channel(
     e2 = x2 - xi
     z2 = e2 - q2
     sc2 = cp[H_BSCALE + 6 + i]
-    phi2, phi2d = boundary_step_at(t, abs(z2) / sc2, cp, H_BND2, cs, S_BND2 + i * BS_SIZE)
+    phi2, phi2d = boundary_step_shared(t, abs(z2) / sc2, cp, H_BND2, cs, S_BND2 + i * BS_SIZE, S_BND2_MEMO)
     phi2 *= sc2
     phi2d *= sc2
     d1 = max(phi1 * phi1 - z1 * z1, BARRIER_EPS * phi1 * phi1)
