@@ -58,7 +58,9 @@ def init(cp: np.ndarray) -> np.ndarray:
     return init_common_state(cp, S_SIZE)
 
 
-@njit(error_model="numpy")
+# _nrt=False: no reference counting, as the built-ins (blfquad/compiled.py); the engine's loop then counts none
+# either (numba refuses to compile an allocation here). Not cached: numba's cache would not see blfquad change.
+@njit(error_model="numpy", _nrt=False)
 def step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     ux = ref[6] + cp[KP] * (ref[0] - meas[0]) + cp[KD] * (ref[3] - meas[6])
     uy = ref[7] + cp[KP + 1] * (ref[1] - meas[1]) + cp[KD + 1] * (ref[4] - meas[7])
