@@ -42,8 +42,11 @@ CALLS_PLANT = {"sin": 18, "cos": 18, "sqrt": 4}  # RK4: 4 x 6 of the attitude, 3
 def _calls(kind: int, n: int) -> float:
     """n independent calls of one function on varied arguments in [-2, 2] (their mean throughput)."""
     acc = 0.0
-    for k in range(n):
-        x = -2.0 + 4.0 * ((k * 0.6180339887498949) % 1.0)
+    x = -2.0
+    for _ in range(n):
+        x += 0.6180339887498949  # a sawtooth over [-2, 2): varied arguments, no dependence between the calls
+        if x >= 2.0:
+            x -= 4.0
         if kind == 0:
             acc += math.exp(x)
         elif kind == 1:
@@ -98,7 +101,7 @@ def main() -> None:
         print(f"  {label:58s} {ns:8.0f}{diff}")
     print(f"  controller and bookkeeping, full ftaqc step minus the plant: {full - floor_ns:.0f} ns; "
           f"the full step is {full / floor_ns:.2f}x the plant-only loop")
-    cost = call_costs(max(3, repeat // 3))
+    cost = call_costs(repeat)
     print("transcendental functions here (ns per call, throughput, less the loop): "
           + ", ".join(f"{k} {v:.1f}" for k, v in cost.items()))
     for what, calls in (("ftaqc's control step", CALLS_FTAQC), ("the plant's RK4 step", CALLS_PLANT)):

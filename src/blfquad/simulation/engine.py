@@ -20,6 +20,11 @@ argument on the dispatcher object of the process: every new process misses the c
 one more file (numba issue 9237). The first compilation of an engine prints one line to stderr
 (:func:`announce_compile`); a cached one prints nothing.
 
+**No reference counting.** Everything the loop runs per step is ``@hot`` (blfquad/compiled.py: compiled
+without numba's reference counting, which cost 600 of ftaqc's 1,050 ns a step); so is the loop itself,
+:func:`_fly`. :func:`_closed_loop`, the engine's entry, allocates the loop's work arrays once a flight and calls
+it. A user's step left at numba's default (it may allocate) gets a loop that counts references, as before.
+
 **Inlining and compile time.** Numba's own inlining (``inline="always"``) copies the callee's IR into the caller
 and types it again there, at a cost that grows with the square of the function (numba deep-copies the callee's
 whole variable scope for every block), so nesting inlined composites made the engine take minutes to compile.
