@@ -63,3 +63,17 @@ def test_markdown_table_has_paper_and_measured_columns_for_each_metric(reproduce
         assert f"| {a} | MVTE | {PAPER_TABLE3['ftaqc'][a]['mvte']:.4f} |" in md
     assert "of 8 measured numbers" in md
     assert "Table 3" in output and "wrote" in output
+
+
+def test_the_engine_warmer_says_each_engine_it_has_and_a_failing_one_does_not_hang():
+    """reproduce's second process (issue 14: on an empty cache the two cores compile at once)."""
+    from blfquad.analysis.reproduce import EngineWarmer
+
+    w = EngineWarmer(("pid",))
+    w.wait_for("pid")
+    w.close()
+    assert w.proc is None or w.ready == {"pid"}
+    bad = EngineWarmer(("no-such-controller", "pid"))
+    bad.wait_for("pid")  # the helper raised on the first name: it ends, and waiting ends with it
+    bad.close()
+    assert "pid" not in bad.ready and (bad.proc is None or bad.proc.returncode != 0)

@@ -9,6 +9,9 @@ comparison on ``hardware-like`` and on both tuned presets (:data:`COMPARISONS`),
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -219,17 +222,71 @@ def table3_markdown(doc: dict) -> str:
     return "\n".join(lines)
 
 
+# engines a second process loads (or compiles, on an empty cache) while this one compiles ftaqc's and fls-pid's
+ELSEWHERE = ("ftaqc-lag", "pid", "se3")
+_WARM = """
+import sys
+import blfquad
+for name in sys.argv[1:]:
+    blfquad.simulate("paper", name, sets=["duration_s=0.01"], log=False)
+    print(name, flush=True)
+"""
+
+
+class EngineWarmer:
+    """A second process that loads the engines of ``names`` in order (compiling them into the shared cache when it
+    is empty) and says each one it has: on a cold cache the two cores compile at once, and this process then
+    loads what the other compiled (numba writes its cache files whole, by rename; the machine code is the same
+    whoever compiles it). Nothing is started on a one-core machine; a helper that fails only costs the time."""
+
+    def __init__(self, names: tuple[str, ...]) -> None:
+        self.ready: set[str] = set()
+        self.proc = None
+        if (os.cpu_count() or 1) > 1:
+            try:
+                self.proc = subprocess.Popen(
+                    [sys.executable, "-c", _WARM, *names],
+                    stdout=subprocess.PIPE,  # its "compiling the ... engine" lines go to our stderr, as ours do
+                    text=True,
+                )
+            except OSError:
+                self.proc = None
+
+    def wait_for(self, name: str) -> None:
+        """Return once the helper has loaded ``name``'s engine (or has ended)."""
+        while self.proc is not None and self.proc.stdout is not None and name not in self.ready:
+            line = self.proc.stdout.readline()
+            if not line:
+                break
+            self.ready.add(line.strip())
+
+    def close(self) -> None:
+        if self.proc is not None:
+            try:
+                self.proc.wait(timeout=600)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+            if self.proc.stdout is not None:
+                self.proc.stdout.close()
+
+
 def reproduce(out: Path, sets: list[str] | None = None, progress: Callable[[str], None] | None = None) -> dict:
     """Run the experiment and write every file; returns table3.json's document plus the file list."""
     say = progress or (lambda s: None)
     out.mkdir(parents=True, exist_ok=True)
     results: dict[str, Result] = {}
     t0 = time.perf_counter()
-    for name in CONTROLLERS:
-        say(f"flying paper / {name}")
-        r = simulate("paper", name, sets=sets or [])
-        r.write(out / name)
-        results[name] = r
+    warmer = EngineWarmer(ELSEWHERE)
+    try:
+        for name in CONTROLLERS:
+            if name in ELSEWHERE:
+                warmer.wait_for(name)
+            say(f"flying paper / {name}")
+            r = simulate("paper", name, sets=sets or [])
+            r.write(out / name)
+            results[name] = r
+    finally:
+        warmer.close()
     others: dict[str, dict[str, Result]] = {}
     for scen in COMPARISONS:
         if scen == "paper":
