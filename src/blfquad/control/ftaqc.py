@@ -200,7 +200,7 @@ def sized_delta(big_delta: float, w: float, phi2: float, kappa: float, delta_max
     return max(min(d, delta_max), 1e-12)
 
 
-@hot(inline="always")
+@hot(forceinline=True)
 def ftaqc_channel(
     i: int,
     t: float,
@@ -294,13 +294,13 @@ def ftaqc_channel(
 def ftaqc_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """One control sample of ``ftaqc``: position channels, extraction, attitude channels, rotor commands."""
     g_ff = -cp[H_G] if cp[F_GRAV] != 0.0 else 0.0
-    ux = ftaqc_channel(0, t, meas[0], meas[6], ref[0], ref[3], 0.0, cp, cs, out)
-    uy = ftaqc_channel(1, t, meas[1], meas[7], ref[1], ref[4], 0.0, cp, cs, out)
-    uz = ftaqc_channel(2, t, meas[2], meas[8], ref[2], ref[5], g_ff, cp, cs, out)
+    ux = ftaqc_channel(np.int64(0), t, meas[0], meas[6], ref[0], ref[3], 0.0, cp, cs, out, 0.0)
+    uy = ftaqc_channel(np.int64(1), t, meas[1], meas[7], ref[1], ref[4], 0.0, cp, cs, out, 0.0)
+    uz = ftaqc_channel(np.int64(2), t, meas[2], meas[8], ref[2], ref[5], g_ff, cp, cs, out, 0.0)
     u1, phd, thd, phdd, thdd, _, _ = position_stage(ux, uy, uz, ref[9], cp, cs, out)
-    u4 = ftaqc_channel(3, t, meas[3], meas[9], phd, phdd, 0.0, cp, cs, out)
-    u5 = ftaqc_channel(4, t, meas[4], meas[10], thd, thdd, 0.0, cp, cs, out)
-    u6 = ftaqc_channel(5, t, meas[5], meas[11], ref[9], ref[10], 0.0, cp, cs, out)
+    u4 = ftaqc_channel(np.int64(3), t, meas[3], meas[9], phd, phdd, 0.0, cp, cs, out, 0.0)
+    u5 = ftaqc_channel(np.int64(4), t, meas[4], meas[10], thd, thdd, 0.0, cp, cs, out, 0.0)
+    u6 = ftaqc_channel(np.int64(5), t, meas[5], meas[11], ref[9], ref[10], 0.0, cp, cs, out, 0.0)
     attitude_stage(u1, u4, u5, u6, cp, cs, out)
 
 
