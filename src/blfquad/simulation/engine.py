@@ -28,14 +28,18 @@ it. A user's step left at numba's default (it may allocate) gets a loop that cou
 **Inlining and compile time.** Numba's own inlining (``inline="always"``) copies the callee's IR into the caller
 and types it again there, at a cost that grows with the square of the function (numba deep-copies the callee's
 whole variable scope for every block), so nesting inlined composites made the engine take minutes to compile.
-The composites (the stages of control/common.py, ``pid_axis``, the RK4 step, the measurement, the reference,
-:func:`record_sample`, ftaqc-lag's parts) are ``forceinline=True`` instead: compiled once as their own
-function, cached, shared by the engines, and inlined by LLVM (the same floating-point operations in the same
-order: the results are bit-identical, tests/test_engines.py). The small hot-path leaves (quantizer and boundary
-fast paths, filters, the RBF block), ``ftaqc_channel``, :func:`finish_sample` and :func:`advance_plant` stay
-inlined by numba, where measurement showed it pays (ftaqc is 10% slower with ``ftaqc_channel`` left to LLVM,
-every engine 5% slower with the last two). A jitted function called with an int literal is compiled once per
-value (``pid_axis(0, ...)``, ``pid_axis(1, ...)``): ``pid_axis`` takes its index as ``np.int64``. Numba hands
+The composites (the stages of control/common.py, ``pid_axis``, ``ftaqc_channel``, the RK4 step, the
+measurement, the reference, :func:`record_sample` and :func:`finish_sample`, ftaqc-lag's parts) are
+``forceinline=True`` instead: compiled once as their own function, cached, shared by the engines, and inlined by
+LLVM (the same floating-point operations in the same order: the results are bit-identical,
+tests/test_engines.py). The small hot-path leaves (quantizer and boundary fast paths, filters, the RBF block,
+:func:`advance_plant` inside :func:`finish_sample`) stay inlined by numba. Measured (benchmarks/bench_blocks.py,
+bench_closed_loop.py; docs/performance.md): with ``ftaqc_channel`` and :func:`finish_sample` left to LLVM, the
+cold compile of ftaqc's engine is 18 s instead of 36 s and pid's 18 s instead of 23-26 s, for 1-2 % of ftaqc's
+step (without reference counting numba's own inlining no longer pays as it did: 10 % before). A jitted function
+called with an int literal is compiled once per value (``pid_axis(0, ...)``, ``pid_axis(1, ...)``): ``pid_axis``
+and ``ftaqc_channel`` take their index as ``np.int64``, and ``ftaqc_channel``'s last argument is always passed
+(an omitted default is a second signature). Numba hands
 an unset ``forceinline`` down from the caller being compiled, so the out-of-line slow paths
 (``quantizer_update``, ``boundary_update``) set ``forceinline=False``: else the machine code would depend on
 which engine compiled them first.
@@ -315,7 +319,7 @@ def check_divergence(k: int, x: np.ndarray, box: float, res: np.ndarray) -> bool
     return False
 
 
-@hot(inline="always")
+@hot(forceinline=True)
 def finish_sample(
     k: int,
     x: np.ndarray,
