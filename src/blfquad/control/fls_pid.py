@@ -69,6 +69,6 @@ SPEC = ControllerSpec(
     init=init_pid,
     step=fls_pid_step,
     colour="tab:blue",
-    compile_s=15,
+    compile_s=18,
     cache=True,
 )

@@ -358,6 +358,6 @@ SPEC = ControllerSpec(
     preflight=check_initial_barrier,
     colour="tab:red",
     barrier=True,
-    compile_s=25,
+    compile_s=19,
     cache=True,
 )

@@ -363,6 +363,6 @@ SPEC = ControllerSpec(
     preflight=ft.check_initial_barrier,
     colour="tab:purple",
     barrier=True,
-    compile_s=30,
+    compile_s=22,
     cache=True,
 )

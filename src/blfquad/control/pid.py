@@ -165,6 +165,6 @@ SPEC = ControllerSpec(
     init=init_pid,
     step=pid_step,
     colour="tab:green",
-    compile_s=15,
+    compile_s=18,
     cache=True,
 )

@@ -172,6 +172,6 @@ SPEC = ControllerSpec(
     init=init_se3,
     step=se3_step,
     colour="tab:orange",
-    compile_s=10,
+    compile_s=15,
     cache=True,
 )
