@@ -4,7 +4,8 @@
 that matters for speed. With numba's reference counting (NRT) on, every inlined call that takes an array pays
 two atomic increments and two decrements of the array's reference count (an out-of-line ``NRT_incref`` /
 ``NRT_decref`` call each, kept by numba's reference-count pruning whenever the callee has a branch): about
-5 ns a call, and about 600 ns of ftaqc's 1,050-ns control step (benchmarks/bench_blocks.py, docs/performance.md).
+5 ns a call: ftaqc's closed-loop step took 1,614 ns with it and takes 645 without (benchmarks/bench_nrt.py,
+docs/performance.md).
 A function compiled without NRT reads and writes arrays it is given, and views of them, without counting
 references; it cannot allocate (numba refuses to compile an allocation there, so the mistake is loud). Hence
 the rule: what runs per step is ``@hot`` and takes its scratch arrays from its caller; what allocates (the

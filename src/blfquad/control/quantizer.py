@@ -73,7 +73,7 @@ QS_CODE, QS_OUT, QS_SIZE = STATE.offsets()
 STATE.check(globals())
 
 # ---- the level table a controller's header carries (QT_SIZE values): what the slow path would recompute ----
-TABLE_LEVELS = 256  # levels u_1..u_256 tabulated (rho = 0.9, u_min = 0.1: up to 3.6e10); beyond, computed
+TABLE_LEVELS = 256  # levels u_1..u_256 tabulated (rho = 0.9, u_min = 0.1: up to 4.7e10); beyond, computed
 TABLE = Layout(
     "QT_",
     0,
@@ -137,7 +137,7 @@ def _index_t(a: float, c_is_1pd: bool, rho: float, u_min: float, delta: float, t
         k = (math.log(a) + lc - t[ot + QT_LOG_UMIN]) / -t[ot + QT_LOG_RHO]
     else:
         k = (math.log(a) + math.log(c) - math.log(u_min)) / -math.log(rho)
-    if not k < 4.0e15:
+    if not k < 4.0e15:  # far beyond any level a float can reach; keeps the int conversion defined
         k = 4.0e15
     n = int(math.ceil(k))
     if n < 1:
