@@ -20,18 +20,15 @@ from typing import Any
 from blfquad.channels import AXES
 from blfquad.scenarios.loader import ConfigError, build_config
 from blfquad.simulation.result import Result, atomic_write
+from blfquad.simulation.runner import rotorpy_backend
 
 BACKENDS = ("native", "rotorpy")
 COLORS = {"native": "tab:blue", "rotorpy": "tab:orange"}
-INSTALL_HINT = "crosscheck needs the optional extra: pip install 'blfquad[rotorpy]'"
 
 
 def _backend():
-    try:
-        from blfquad.plant import rotorpy_backend
-    except ImportError as exc:
-        raise ConfigError(f"{INSTALL_HINT} ({exc})") from None
-    return rotorpy_backend
+    """The RotorPy backend module, or ConfigError naming crosscheck and the install hint."""
+    return rotorpy_backend("crosscheck")
 
 
 def backend_sets(scenario: str, sets: list[str] | None = None, seed: int | None = None) -> dict[str, list[str]]:

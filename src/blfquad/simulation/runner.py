@@ -204,7 +204,7 @@ def backend(cfg: Config) -> tuple[Callable[[Packed], Plant], Config]:
     """The plant of ``cfg.plant.backend`` as a factory ``plant_of(packed)``, and the config with the backend's
     resolution (RotorPy: the vehicle's parameter set and the nominal model that follows from it)."""
     if cfg.plant.backend == "rotorpy":
-        rb = _rotorpy_backend()
+        rb = rotorpy_backend()
         su = rb.rotorpy_setup(cfg)
         return (lambda p: rb.RotorPyPlant(su, p.dp)), su.cfg
     return (lambda p: NativePlant(p.pp, p.dp, p.n_sub, p.plant_dt)), cfg
@@ -255,15 +255,14 @@ def check_log_size(cfg: Config) -> None:
         )
 
 
-def _rotorpy_backend():
-    """The RotorPy backend module, or ConfigError with the install hint when the extra is missing."""
+def rotorpy_backend(needed_by: str = "plant.backend: 'rotorpy'"):
+    """The RotorPy backend module (plant/rotorpy_backend.py), or ConfigError with the install hint when the
+    extra is missing: ``<needed_by> needs the optional extra: pip install 'blfquad[rotorpy]' (why)``."""
     try:
-        from blfquad.plant import rotorpy_backend
+        from blfquad.plant import rotorpy_backend as module
     except ImportError as exc:
-        raise ConfigError(
-            f"plant.backend: 'rotorpy' needs the optional extra: pip install 'blfquad[rotorpy]' ({exc})"
-        ) from None
-    return rotorpy_backend
+        raise ConfigError(f"{needed_by} needs the optional extra: pip install 'blfquad[rotorpy]' ({exc})") from None
+    return module
 
 
 def foreign_config(cfg: Config, gains, name: str, tag: dict) -> dict:
