@@ -4,7 +4,7 @@
 that matters for speed. With numba's reference counting (NRT) on, every inlined call that takes an array pays
 two atomic increments and two decrements of the array's reference count (an out-of-line ``NRT_incref`` /
 ``NRT_decref`` call each, kept by numba's reference-count pruning whenever the callee has a branch): about
-5 ns a call: ftaqc's closed-loop step took 1,614 ns with it and takes 645 without (benchmarks/bench_nrt.py,
+5 ns a call: ftaqc's closed-loop step took 1,651 ns with it and takes 654 without (benchmarks/bench_nrt.py,
 docs/performance.md).
 A function compiled without NRT reads and writes arrays it is given, and views of them, without counting
 references; it cannot allocate (numba refuses to compile an allocation there, so the mistake is loud). Hence

@@ -21,7 +21,7 @@ one more file (numba issue 9237). The first compilation of an engine prints one 
 (:func:`announce_compile`); a cached one prints nothing.
 
 **No reference counting.** Everything the loop runs per step is ``@hot`` (blfquad/compiled.py: compiled
-without numba's reference counting: ftaqc's step 1,614 ns with it, 645 without); so is the loop itself,
+without numba's reference counting: ftaqc's step 1,651 ns with it, 654 without); so is the loop itself,
 :func:`_fly`. :func:`_closed_loop`, the engine's entry, allocates the loop's work arrays once a flight and calls
 it. A user's step left at numba's default (it may allocate) gets a loop that counts references, as before.
 
