@@ -212,12 +212,13 @@ def ftaqc_channel(
     cp: np.ndarray,
     cs: np.ndarray,
     out: np.ndarray,
-    e_extra: float = 0.0,
+    e_extra: float,
 ) -> float:
     """One channel of the scheme (steps 1-9 of the module docstring); returns u_i before quantization.
 
     ``e_extra`` (ftaqc: 0) is added to |z_{i,1}| where eq. 8 decides on an adjustment of Phi_{i,1}: ftaqc-lag
-    passes the offset of its start-up governor, so that the boundary never shrinks below the true error."""
+    passes the offset of its start-up governor, so that the boundary never shrinks below the true error. It has
+    no default: every caller passes it, so the channel compiles to one signature."""
     k1, k2, kd = cp[F_K1 + i], cp[F_K2 + i], cp[F_KD + i]
     comp = cp[F_COMP] != 0.0
     q1 = cs[G_Q1 + i]

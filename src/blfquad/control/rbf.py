@@ -59,7 +59,11 @@ def rbf_adapt_decay(w: np.ndarray, phi: np.ndarray, eta: float, decay: float, ga
         w[j] = decay * w[j] + gain * phi[j]
 
 
-def lattice(centres, max_power: int = 16) -> tuple[float, np.ndarray]:
+MAX_POWER = 16  # lattice multiples |m_j| <= MAX_POWER (lattice's max_power)
+POW_SIZE = 2 * (MAX_POWER + 1)  # the scratch of rbf_fused: r^0..r^MAX_POWER, then r^-0..r^-MAX_POWER
+
+
+def lattice(centres, max_power: int = MAX_POWER) -> tuple[float, np.ndarray]:
     """(d, m) with centres = d * m, m integers of magnitude <= max_power, if such a step d exists; else (0, []).
     Memoized (a batch packs the same centres for every run); the array is a fresh copy each call."""
     step, mult = _lattice(tuple(float(c) for c in np.asarray(centres, dtype=np.float64).ravel()), int(max_power))
@@ -120,10 +124,6 @@ def rbf_basis_2d(
         for _ in range(abs(m)):
             p *= f
         out[j] = base * p * const[j]
-
-
-MAX_POWER = 16  # lattice multiples |m_j| <= MAX_POWER (lattice's max_power)
-POW_SIZE = 2 * (MAX_POWER + 1)  # the scratch of rbf_fused: r^0..r^MAX_POWER, then r^-0..r^-MAX_POWER
 
 
 @hot(inline="always")

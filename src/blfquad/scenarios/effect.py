@@ -192,6 +192,7 @@ def keys_to_recheck(base: BaseModel, varied: frozenset[str] | set[str]) -> froze
     varied keys themselves and every key with a condition on one of them. The others keep the effect they have in
     ``base``."""
     out = set()
+    varied = set(varied)
     for owner, path, name in walk(base):
         key = f"{path}.{name}" if path else name
         if key in varied or _plain(key) in varied:
@@ -199,7 +200,7 @@ def keys_to_recheck(base: BaseModel, varied: frozenset[str] | set[str]) -> froze
             continue
         for alt in conditions(type(owner), name) or []:
             paths = {_plain(p if "." in p or not path else f"{path}.{p}") for p in alt}
-            if paths & set(varied):
+            if paths & varied:
                 out.add(key)
     return frozenset(out)
 

@@ -263,8 +263,9 @@ def record_sample(
         ):
             if np.isfinite(phi):
                 slot = R_MIN_MARGIN_RAW if raw else R_MIN_MARGIN
-                if new_minimum_possible(phi - abs(z), phi, res[slot]):
-                    margin = (phi - abs(z)) / phi
+                d = phi - abs(z)
+                if new_minimum_possible(d, phi, res[slot]):
+                    margin = d / phi
                     if margin < res[slot]:
                         res[slot] = margin
                 if not abs(z) < phi:
