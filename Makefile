@@ -3,25 +3,47 @@
 #   make test        set everything up, then run the linter and the test suite
 #   make test-long   the long evidence cases (tests/test_evidence.py -m long); make evidence: store fresh figures
 # and `make docs`: the documentation site, built strict (any warning fails) into site/
+# Every setup installs the locked versions (requirements/*.txt, hashed; docs/reproducibility.md), then blfquad
+# itself without its dependencies. `make lock` refreshes the lock within pyproject.toml's ranges (uv pip compile);
+# `make test-newest` runs the suite on the newest versions those ranges allow, in .venv-newest, and only warns.
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 OUT ?= blfquad-out/reproduce
+LOCK := requirements
+UV_VERSION := 0.13.8
+PIP_LOCKED := $(BIN)/python -m pip install --quiet --require-hashes --only-binary :all:
 
-.PHONY: reproduce test test-long evidence setup setup-test setup-docs docs bench clean-cache
+.PHONY: reproduce test test-long test-newest evidence setup setup-test setup-docs docs bench lock clean-cache
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet --upgrade 'pip>=24'
 
 setup: $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e .
+	$(PIP_LOCKED) -r $(LOCK)/run.txt
+	$(BIN)/python -m pip install --quiet --no-deps -e .
 
 setup-test: $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(PIP_LOCKED) -r $(LOCK)/test.txt
+	$(BIN)/python -m pip install --quiet --no-deps -e .
 
 setup-docs: $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[test,docs]'
+	$(PIP_LOCKED) -r $(LOCK)/docs.txt
+	$(BIN)/python -m pip install --quiet --no-deps -e .
+
+lock:  # the newest versions pyproject.toml's ranges allow, for every Python >= 3.11 and platform, with hashes
+	$(PYTHON) -m venv .venv-tools
+	.venv-tools/bin/python -m pip install --quiet uv==$(UV_VERSION)
+	.venv-tools/bin/uv pip compile pyproject.toml --universal --python-version 3.11 --generate-hashes --no-header \
+	    --upgrade --quiet -o $(LOCK)/run.txt
+	.venv-tools/bin/uv pip compile pyproject.toml --extra test --universal --python-version 3.11 --generate-hashes \
+	    --no-header --upgrade --quiet -o $(LOCK)/test.txt
+	.venv-tools/bin/uv pip compile pyproject.toml --extra test --extra docs --universal --python-version 3.11 \
+	    --generate-hashes --no-header --upgrade --quiet -o $(LOCK)/docs.txt
+
+test-newest:  # warns, never fails: the suite on the newest releases the ranges allow (scripts/test_newest.py)
+	$(PYTHON) scripts/test_newest.py $(ARGS)
 
 docs: setup-docs
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --site-dir site

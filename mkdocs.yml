@@ -61,6 +61,7 @@ nav:
   - Results: results.md
   - Ablation: ablation.md
   - Evidence: evidence.md
+  - Reproducibility: reproducibility.md
   - Faults: faults.md
   - RotorPy cross-check: rotorpy.md
   - Our controllers in RotorPy: rotorpy-adapter.md

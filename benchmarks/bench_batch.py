@@ -13,10 +13,11 @@ from __future__ import annotations
 
 import json
 import os
-import platform
 import subprocess
 import sys
 import tempfile
+
+from _machine import print_header  # benchmarks/_machine.py: the CPU and the versions
 
 CHILD = r"""
 import json, resource, sys, tempfile, time
@@ -78,15 +79,11 @@ def main() -> None:
     sizes = [int(v) for v in (args[args.index("--sizes") + 1] if "--sizes" in args else "1,100,10000").split(",")]
     workers = int(args[args.index("--workers") + 1]) if "--workers" in args else 0
     import numba
-    import numpy as np
 
     cores = numba.config.NUMBA_NUM_THREADS
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(
-        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-        f"Python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}; "
-        f"load average before: {load:.2f}"
-    )
+    print_header()
+    print(f"load average before: {load:.2f}")
     cal = parallel_calibration(workers or cores)
     print(f"a pure-compute parallel numba loop runs {cal:.2f}x faster on {workers or cores} threads than on 1 here")
     print(f"batch of the paper preset, 2 s at 1 ms control (2,000 steps a run), ftaqc, threads: {workers or cores}")

@@ -19,6 +19,7 @@ import sys
 import time
 
 import numpy as np
+from _machine import print_header  # benchmarks/_machine.py: the CPU and the versions
 from numba import njit
 
 import blfquad
@@ -78,6 +79,7 @@ def call_costs(repeat: int) -> dict[str, float]:
 
 
 def main() -> None:
+    print_header()
     repeat = int(sys.argv[sys.argv.index("--repeat") + 1]) if "--repeat" in sys.argv else 9
     sys.path.insert(0, "benchmarks")
     from bench_closed_loop import plant_only

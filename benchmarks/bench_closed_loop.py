@@ -11,13 +11,13 @@ Usage: python benchmarks/bench_closed_loop.py [--repeat N] [--cold pid,ftaqc,...
 from __future__ import annotations
 
 import os
-import platform
 import subprocess
 import sys
 import tempfile
 import time
 
 import numpy as np
+from _machine import print_header  # benchmarks/_machine.py: the CPU and the versions
 
 COLD = """
 import time, sys
@@ -116,11 +116,8 @@ def main() -> None:
     repeat = int(sys.argv[sys.argv.index("--repeat") + 1]) if "--repeat" in sys.argv else 15
     names = sys.argv[sys.argv.index("--cold") + 1] if "--cold" in sys.argv else "pid,ftaqc,fls-pid,se3,ftaqc-lag"
     cold_controllers = [] if names == "none" else names.split(",")
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"Python {platform.python_version()}, numpy {np.__version__}")
-    import numba
-
-    print(f"numba {numba.__version__}; paper preset, 60 s at 1 ms control = 60,000 closed-loop steps per run")
+    print_header()
+    print("paper preset, 60 s at 1 ms control = 60,000 closed-loop steps per run")
     if cold_controllers:
         cold_starts(cold_controllers)
     floor, rates = interleaved(("pid", "fls-pid", "se3", "ftaqc", "ftaqc-lag"), repeat)

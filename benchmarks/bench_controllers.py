@@ -17,6 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "examples"))
 
 import pd_controller  # noqa: E402,F401  (registers "pd")
+from _machine import print_header  # noqa: E402  (benchmarks/_machine.py: the CPU and the versions)
 from python_pd import PD  # noqa: E402
 
 import blfquad  # noqa: E402
@@ -35,6 +36,7 @@ def rate(controller, seconds: float, repeat: int) -> float:
 
 
 def main() -> None:
+    print_header()
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--seconds", type=float, default=10.0)

@@ -22,6 +22,7 @@ import time
 
 import numba
 import numpy as np
+from _machine import print_header  # benchmarks/_machine.py: the CPU and the versions
 from numba import njit
 
 from blfquad.plant.dynamics import N_STATE
@@ -71,6 +72,7 @@ def lockstep(x: np.ndarray, u: np.ndarray, omega: np.ndarray, a: np.ndarray, g: 
 
 
 def main() -> None:
+    print_header()
     steps = int(sys.argv[sys.argv.index("--steps") + 1]) if "--steps" in sys.argv else 2000
     numba.set_num_threads(1)
     dt, dp = 1e-3, pack_disturbance("paper")

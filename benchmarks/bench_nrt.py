@@ -15,6 +15,8 @@ import subprocess
 import sys
 import tempfile
 
+from _machine import print_header  # benchmarks/_machine.py: the CPU and the versions
+
 CHILD = r"""
 import importlib.util, json, sys, time
 from pathlib import Path
@@ -56,6 +58,7 @@ def child(nrt: str, repeat: int) -> dict[str, float]:
 
 
 def main() -> None:
+    print_header()
     repeat = int(sys.argv[sys.argv.index("--repeat") + 1]) if "--repeat" in sys.argv else 9
     on = child("on", repeat)
     off = child("off", repeat)

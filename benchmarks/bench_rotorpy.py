@@ -17,6 +17,7 @@ import sys
 import time
 
 import numpy as np
+from _machine import print_header  # benchmarks/_machine.py: the CPU and the versions
 
 PERIOD_S, RADIUS_M, ALTITUDE_M, DURATION_S, RATE_HZ = 10.0, 1.0, 1.0, 10.0, 100.0
 
@@ -79,6 +80,7 @@ def blfquad_flight(controller: str, repeat: int, plant_dt: float, control_dt: fl
 
 
 def main() -> None:
+    print_header()
     repeat = int(sys.argv[sys.argv.index("--repeat") + 1]) if "--repeat" in sys.argv else 5
     print(f"same flight: circle r = {RADIUS_M} m, period {PERIOD_S} s, {DURATION_S} s; steps/s (best of runs)")
     rotorpy = {}

@@ -7,24 +7,22 @@ Usage: python benchmarks/bench_write.py [--repeat N]
 
 from __future__ import annotations
 
-import os
-import platform
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+from _machine import print_header  # benchmarks/_machine.py: the CPU and the versions
+
 
 def main() -> None:
     repeat = int(sys.argv[sys.argv.index("--repeat") + 1]) if "--repeat" in sys.argv else 3
     import numpy as np
-    import pyarrow
 
     import blfquad
     from blfquad.simulation.result import TRAJECTORY_FILES, Result
 
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"Python {platform.python_version()}, numpy {np.__version__}, pyarrow {pyarrow.__version__}")
+    print_header()
     res = blfquad.simulate("paper", "ftaqc", sets=["duration_s=60"])
     print(f"paper / ftaqc, 60 s: {res.samples:,} rows x {res.log.shape[1]} columns "
           f"({res.samples * res.log.shape[1] * 8 / 1e6:.1f} MB of float64)")

@@ -23,6 +23,7 @@ import argparse
 import functools
 import json
 import math
+import re
 import sys
 import time
 from collections.abc import Callable
@@ -43,14 +44,20 @@ class Case:
     commands: tuple[str, ...]
     compute: Callable[[], tuple[dict[str, Any], dict[str, list[str]]]]  # -> (figures, {page: [phrases]})
     long: bool = False
+    rtol: float = 0.0  # beyond one unit of each number's last digit; why, in docs/evidence.md ("Tolerances")
+    chaotic: tuple[tuple[str, float, str], ...] = ()  # (phrase prefix, its rtol, why): figures near a bifurcation
+
+    def tolerance(self, phrase: str) -> float:
+        """The relative tolerance of one of this case's phrases: its chaotic prefix's, else the case's."""
+        return max([self.rtol, *(r for pre, r, _ in self.chaotic if phrase.startswith(pre))])
 
 
 CASES: list[Case] = []
 
 
-def case(id: str, what: str, *commands: str, long: bool = False):
+def case(id: str, what: str, *commands: str, long: bool = False, rtol: float = 0.0, chaotic=()):
     def deco(fn):
-        CASES.append(Case(id, what, tuple(commands), fn, long))
+        CASES.append(Case(id, what, tuple(commands), fn, long, rtol, tuple(chaotic)))
         return fn
 
     return deco
@@ -365,7 +372,12 @@ def _window():
     return figures, {"docs/result-schema.md": [phrase], "docs/derivation.md": [phrase]}
 
 
-@case("result-example", "the example of docs/result-schema.md", "blfquad run paper --out DIR")
+@case(
+    "result-example",
+    "the example of docs/result-schema.md",
+    "blfquad run paper --out DIR",
+    rtol=1e-9,  # full-precision floats: a start one ulp off moves them by ~1e-14 (scripts/evidence.py --perturb 1)
+)
 def _example():
     r = fly("paper", "ftaqc")
     lines = [f'"{a}": {{"mvte": {r.metrics[a]["mvte"]!r}, "rmsvte": {r.metrics[a]["rmsvte"]!r}}}' for a in r.metrics]
@@ -436,7 +448,20 @@ def _link():
     }
 
 
-@case("trigger-sweep", "the event trigger's threshold, ftaqc, ftaqc-lag and pid", "python scripts/trigger_sweep.py")
+@case(
+    "trigger-sweep",
+    "the event trigger's threshold, ftaqc, ftaqc-lag and pid",
+    "python scripts/trigger_sweep.py",
+    chaotic=[
+        (
+            "| ftaqc-lag | fixed ",
+            0.15,
+            "ftaqc-lag under the fixed rule: which samples transmit is a bifurcating function of the last bits; "
+            "three code paths (an Intel Xeon and an AMD EPYC with scipy's expm, the EPYC with today's) gave "
+            "68,365-68,972 and 89,637-91,047 transmissions and z RMSVTE 0.0310-0.0330: 6 % apart, compared at 15 %",
+        )
+    ],
+)
 def _trigger():
     sys.path.insert(0, str(ROOT / "scripts"))
     import trigger_sweep as ts
@@ -658,17 +683,86 @@ def missing_quotes(quotes: dict[str, list[str]]) -> list[str]:
     return [f"{page}: {q!r}" for page, qs in quotes.items() for q in qs if flat(q) not in page_text(page)]
 
 
-def compare(case_id: str, stored: dict[str, Any] | None, fresh: dict[str, Any]) -> list[str]:
-    """What differs between a stored case and a fresh run of it: phrases, then pages that lack them."""
+_NUMBER = re.compile(r"(?<![\w.])-?(?:\d{1,3}(?:,\d{3})+|\d+)(?:\.\d+)?(?:[eE][-+]?\d+)?")
+
+
+def numbers(phrase: str) -> tuple[str, list[tuple[float, float]]]:
+    """A phrase's skeleton (each number replaced by ``#``) and its numbers, each with the unit of its last printed
+    digit (``0.0338`` -> 1e-4, ``68,840`` -> 1, ``2.5e-3`` -> 1e-4)."""
+    found = []
+    for m in _NUMBER.finditer(phrase):
+        text = m.group(0).replace(",", "")
+        mant, _, exp = text.lower().partition("e")
+        decimals = len(mant.partition(".")[2])
+        found.append((float(text), 10.0 ** (int(exp or 0) - decimals)))
+    return _NUMBER.sub("#", phrase), found
+
+
+def within(fresh: str, stored: str, rtol: float) -> bool:
+    """The same phrase but for its numbers, each within one unit of its last printed digit (a last-bit
+    difference can move a rounding) plus ``rtol`` of its size (docs/evidence.md, "Tolerances")."""
+    (sk_f, nf), (sk_s, ns) = numbers(fresh), numbers(stored)
+    if sk_f != sk_s or len(nf) != len(ns):
+        return False
+    pairs = zip(nf, ns, strict=True)
+    return all(abs(a - b) <= 1.0001 * max(ua, ub) + rtol * max(abs(a), abs(b)) for (a, ua), (b, ub) in pairs)
+
+
+def compare(
+    case_id: str, stored: dict[str, Any] | None, fresh: dict[str, Any], rtol: float | Callable[[str], float] = 0.0
+) -> list[str]:
+    """What differs between a stored case and a fresh run of it: a fresh phrase that is neither stored nor
+    :func:`within` tolerance (``rtol``: a number, or a phrase's own, :meth:`Case.tolerance`) of a stored phrase of
+    its page, and whether it is on the page."""
+    tol = rtol if callable(rtol) else (lambda _q: rtol)
     problems = []
     old = (stored or {}).get("quotes", {})
     for page, qs in fresh["quotes"].items():
         was = old.get(page, [])
         for q in qs:
-            if q not in was:
-                problems.append(f"{case_id}: {page}: the fresh run says {q!r}, not stored in docs/evidence.json")
-    problems += [f"{case_id}: not on the page: {m}" for m in missing_quotes(fresh["quotes"])]
+            if q in was or any(within(q, w, tol(q)) for w in was):
+                continue
+            problems.append(f"{case_id}: {page}: the fresh run says {q!r}, not stored in docs/evidence.json")
+            if flat(q) not in page_text(page):
+                problems.append(f"{case_id}: not on the page: {page}: {q!r}")
     return problems
+
+
+def perturb_starts(ulps: int) -> None:
+    """Every flight of this process starts ``ulps`` units in the last place (of max(|x_j|, 1 m)) off on each
+    position coordinate: a last-bit difference like the one another CPU's or C library's rounding makes, to
+    measure which quoted figures such a difference can move, and how far (``--perturb``; docs/evidence.md)."""
+    import numpy as np
+
+    import blfquad.simulation.build as build
+
+    original = build.pack
+
+    def pack(*args, **kwargs):
+        p = original(*args, **kwargs)
+        for j in range(3):
+            p.x0[j] += ulps * np.spacing(max(abs(p.x0[j]), 1.0))
+        return p
+
+    for name, mod in list(sys.modules.items()):
+        if name.startswith("blfquad") and getattr(mod, "pack", None) is original:
+            mod.pack = pack
+
+
+def deviation(fresh: str, stored: list[str]) -> str:
+    """How far a fresh phrase is from the nearest stored phrase of the same skeleton: its largest relative
+    number difference beyond one unit of the last digit, or why it cannot be compared."""
+    sk, nf = numbers(fresh)
+    best = None
+    for w in stored:
+        sk_w, nw = numbers(w)
+        if sk_w != sk or len(nw) != len(nf):
+            continue
+        pairs = zip(nf, nw, strict=True)
+        rel = max((max(abs(a - b) - max(ua, ub), 0.0) / max(abs(a), abs(b), 1e-300) for (a, ua), (b, ub) in pairs),
+                  default=0.0)  # fmt: skip
+        best = rel if best is None else min(best, rel)
+    return "no stored phrase of the same words" if best is None else f"largest relative difference {best:.2%}"
 
 
 def render(doc: dict[str, Any]) -> str:
@@ -682,10 +776,26 @@ def render(doc: dict[str, Any]) -> str:
         "Monte Carlo tables, the ftaqc-lag targets, the RotorPy cross-check, the fault table and timings come from",
         "their own scripts and are not listed here.",
         "",
+        "## Tolerances",
+        "",
+        "A fresh phrase passes when it is the stored one, or the same words with each number within one unit of its",
+        "last printed digit (another CPU or C library can round a function differently in the last bit, and a",
+        "last-bit difference can move a rounding by one unit) plus the case's relative tolerance, 0 unless the case",
+        "below names one. A case names one only where a figure is full-precision or near a bifurcation, with the",
+        "measured spread that sets it: `python scripts/evidence.py --perturb N` flies every case with the start N",
+        "last-place units off and prints how far each phrase moves. Why two machines differ at all:",
+        "[Reproducibility](reproducibility.md).",
+        "",
     ]
+    tolerances = {c.id: c for c in CASES}
     for cid, c in doc["cases"].items():
         lines += [f"## `{cid}`{' (long)' if c['long'] else ''}", "", c["what"] + ".", ""]
         lines += ["```sh", *c["commands"], "```", ""]
+        spec = tolerances.get(cid)
+        if spec is not None and spec.rtol:
+            lines += [f"Compared to a relative {spec.rtol:g} beyond the last digit.", ""]
+        for pre, r, why in spec.chaotic if spec is not None else ():
+            lines += [f"Phrases starting `{pre.strip()}` compared to a relative {r:g}: {why}.", ""]
         for page, qs in c["quotes"].items():
             lines.append(f"Quoted in `{page}`:")
             lines.append("")
@@ -702,14 +812,26 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--long", action="store_true", help="the long cases (the ablation) instead of the quick ones")
     ap.add_argument("--all", dest="all_", action="store_true", help="quick and long cases")
     ap.add_argument("--only", nargs="+", help="these case ids")
+    ap.add_argument("--perturb", type=int, default=0, metavar="ULPS",
+                    help="start every flight ULPS last-place units off and print how far each quoted phrase moves")
     a = ap.parse_args(argv)
     doc = load()
+    if a.perturb:
+        import blfquad  # noqa: F401  (the modules that import pack, before they are patched)
+        import blfquad.analysis.ablate  # noqa: F401
+
+        perturb_starts(a.perturb)
     problems: list[str] = []
     for c in selected(a.long, a.all_, a.only):
         fresh = run_case(c)
         print(f"{c.id}: {fresh['seconds']} s", file=sys.stderr)
+        if a.perturb:
+            was = doc["cases"].get(c.id, {}).get("quotes", {})
+            for page, qs in fresh["quotes"].items():
+                for q in (q for q in qs if q not in was.get(page, [])):
+                    print(f"perturbed {a.perturb}: {c.id}: {page}: {q!r}: {deviation(q, was.get(page, []))}")
         if a.check:
-            problems += compare(c.id, doc["cases"].get(c.id), fresh)
+            problems += compare(c.id, doc["cases"].get(c.id), fresh, c.tolerance)
         if a.write:
             doc["cases"][c.id] = {k: v for k, v in fresh.items() if k != "seconds"}
             png = getattr(c.compute, "png", None)

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import sys
 import time
 from pathlib import Path
 
@@ -119,7 +121,8 @@ def markdown(doc: dict) -> str:
         )
         + ".",
         f"Speed: ftaqc-lag {doc['speed']['ftaqc-lag']:,.0f} steps/s, ftaqc {doc['speed']['ftaqc']:,.0f} steps/s "
-        f"(ratio {doc['speed']['ratio']:.2f}; best of 5 warm 60-s runs, one core).",
+        f"(ratio {doc['speed']['ratio']:.2f}; best of 5 warm 60-s runs, one core of "
+        f"{doc.get('cpu', 'a 2-core Intel Xeon VM')}).",
         "",
     ]
     return "\n".join(lines)
@@ -140,6 +143,10 @@ def main() -> None:
     doc["ideal"] = {c: flight(c, [])["metrics"] for c in ("ftaqc-lag", "ftaqc", "pid")}
     doc["speed"] = {c: speed(c) for c in ("ftaqc-lag", "ftaqc")}
     doc["speed"]["ratio"] = doc["speed"]["ftaqc-lag"] / doc["speed"]["ftaqc"]
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+    from _machine import cpu_model
+
+    doc["cpu"] = f"a {os.cpu_count()}-core {cpu_model()}"
     doc["wall_time_s"] = time.perf_counter() - t0
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "targets.json").write_text(json.dumps(doc, indent=2) + "\n")

@@ -440,3 +440,27 @@ def test_the_fused_rbf_block_is_the_basis_output_and_update_bit_for_bit():
             rbf_adapt_decay(w, phi, eta, 2.2e-4, 6.0)
             assert west.hex() == expect.hex()
             assert [v.hex() for v in cs[:n]] == [v.hex() for v in w]
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    wn=st.floats(0.1, 3000.0),
+    damping=st.floats(0.05, 5.0),
+    h=st.floats(1e-5, 0.05),
+)
+def test_the_command_filters_discretization_agrees_with_scipys_expm(wn, damping, h):
+    """control/command_filter.py takes the exponential in plain floats (the same bits on every machine, unlike
+    scipy's, which multiplies through the CPU's OpenBLAS kernels); scipy.linalg.expm is the oracle. Compared in
+    the balanced coordinates (xi, xi_dot / wn) the filter is computed in, to 1e-13 of the largest entry while
+    wn h <= 2.5 (a filter a control step can carry), 1e-11 beyond (stiff: both lose digits there)."""
+    import scipy.linalg
+
+    from blfquad.control.command_filter import _filter_params
+
+    a00, a01, a10, a11, b0, b1, _, _ = _filter_params.__wrapped__(wn, damping, h)
+    m = np.array([[0.0, h, 0.0], [-wn * wn * h, -2.0 * damping * wn * h, wn * wn * h], [0.0, 0.0, 0.0]])
+    ref = scipy.linalg.expm(m)
+    ours = np.array([[a00, a01, b0], [a10, a11, b1]])
+    scale = np.array([[1.0, 1.0 / wn, 1.0], [wn, 1.0, wn]])  # the balancing T = diag(1, wn)
+    err = np.max(np.abs(ours - ref[:2]) / scale)
+    assert err <= (1e-13 if wn * h <= 2.5 else 1e-11) * max(1.0, np.max(np.abs(ref[:2]) / scale))

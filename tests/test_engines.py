@@ -1,12 +1,14 @@
-"""One compiled engine per controller (engine.closed_loop, batch.chunk_kernel): the same numbers as the single
-engine that dispatched every controller, and the line on stderr while an engine compiles."""
+"""One compiled engine per controller (engine.closed_loop, batch.chunk_kernel): the regression figures of the paper
+preset to their tolerance, the same bits as the Python loop and the batch kernel (two live paths, one process),
+packed parameters independent of the CPU dispatch, and the line on stderr while an engine compiles."""
 
 from __future__ import annotations
 
-import hashlib
+import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -17,97 +19,88 @@ from hypothesis import strategies as st
 import blfquad
 from blfquad.compiled import counts_references
 from blfquad.control.registry import SPECS as REGISTRY
+from blfquad.plant.native import NativePlant
 from blfquad.simulation import batch as bt
 from blfquad.simulation import engine as en
 from blfquad.simulation.build import pack
+from blfquad.simulation.loop import compiled_law, fly
 from blfquad.simulation.runner import resolve
 
-# The paper preset (60 s, logged) flown by each controller through the engine before the split (one compiled
-# loop, engine.controller_step's `elif cid ==` chain, commit b3bb771): the summary vector as float.hex, the
-# transmission count and the sha256 of the log's bytes. Exact on this project's machine (x86-64, glibc's libm,
-# numba 0.68.1); a platform whose libm rounds exp/sin/atan differently in the last bit would differ everywhere
-# and should regenerate these from the old engine, not loosen the comparison.
-EXPECTED = {
-    "pid": (
-        (
-            "0x0.0p+0", "-0x1.0000000000000p+0", "0x0.0p+0", "-0x1.0000000000000p+0",
-            "0x0.0p+0", "-0x1.0000000000000p+0", "0x1.84d65ddb12639p-1", "0x1.d4c0000000000p+15",
-            "0x0.0p+0", "0x1.36b4a04e30db4p-4", "0x1.a059d69d16400p-6", "0x1.c402424b76960p-5",
-            "0x1.5eef7abb0e272p-11", "0x1.311dbc8d4e502p-3", "0x1.0960e3643d86bp-7", "0x1.0ca17055b539bp+4",
-            "0x1.67498d6119585p+3", "0x1.fec71c0162db3p+4", "0x1.0934e8ce9bd9cp-9", "0x1.a34b86a936a46p+0",
-            "0x1.2de8cc9262648p-5", "-0x1.0000000000000p+0", "-0x1.0000000000000p+0", "0x1.84d65ddb12639p-1",
-            "0x0.0p+0",
-        ),
-        64753,
-        "52ec252111e2b79210914add8e1b07332f99283e2254ad24a1163de53b1ae9f7",
-    ),
-    "ftaqc": (
-        (
-            "0x0.0p+0", "-0x1.0000000000000p+0", "0x0.0p+0", "-0x1.0000000000000p+0",
-            "0x0.0p+0", "-0x1.0000000000000p+0", "0x1.529dcd70f1088p-1", "0x1.d4c0000000000p+15",
-            "0x0.0p+0", "0x1.1f3ce9002a3dep-4", "0x1.87d0a926d6380p-6", "0x1.52cc3729b1480p-7",
-            "0x1.bb0ca843f9ffep-5", "0x1.91801ff63c786p-3", "0x1.62e4dec8d1fddp-5", "0x1.765e92e8abeebp+3",
-            "0x1.2da572a3b62b3p+3", "0x1.abf61e2b82885p+0", "0x1.af70b6bf98a84p+1", "0x1.58f556a19f9bdp+3",
-            "0x1.d25616e421fbdp+4", "-0x1.0000000000000p+0", "-0x1.0000000000000p+0", "0x1.3d009a6eed1edp-1",
-            "0x0.0p+0",
-        ),
-        55940,
-        "c3b666d07bf39ed9041bfe088a301d4d7a91a07e1f459419062d305e372b1c75",
-    ),
-    "fls-pid": (
-        (
-            "0x0.0p+0", "-0x1.0000000000000p+0", "0x0.0p+0", "-0x1.0000000000000p+0",
-            "0x0.0p+0", "-0x1.0000000000000p+0", "0x1.8edd77f4c870fp-1", "0x1.d4c0000000000p+15",
-            "0x0.0p+0", "0x1.32d80bb1efda2p-4", "0x1.aff9622185e80p-6", "0x1.9f34f426bde90p-5",
-            "0x1.9574e8b8e7ffep-11", "0x1.12fd650319ec1p-3", "0x1.14884a39cb7a5p-7", "0x1.0e66a9bba42c1p+4",
-            "0x1.782f69dd6e322p+3", "0x1.8983d248472afp+4", "0x1.158413fb91808p-9", "0x1.38b583699e243p+0",
-            "0x1.351d69403bd1bp-5", "-0x1.0000000000000p+0", "-0x1.0000000000000p+0", "0x1.8edd77f4c870fp-1",
-            "0x0.0p+0",
-        ),
-        63783,
-        "371e350d2b8530287cb34cb394c2c0db3d0f8f4e2c6c29200328fae53cc66532",
-    ),
-    "se3": (
-        (
-            "0x0.0p+0", "-0x1.0000000000000p+0", "0x0.0p+0", "-0x1.0000000000000p+0",
-            "0x0.0p+0", "-0x1.0000000000000p+0", "0x1.c15d141433402p-1", "0x1.d4c0000000000p+15",
-            "0x0.0p+0", "0x1.7019802a05db4p-4", "0x1.98fea9996fc70p-6", "0x1.ca801d5001b00p-6",
-            "0x1.e19f7452c743bp-7", "0x1.12fd650319ec1p-3", "0x1.84f08ad6d5b76p-9", "0x1.f4995426707f9p+3",
-            "0x1.7692a167265b2p+3", "0x1.d53ee0c77d17dp+2", "0x1.ae534357ee491p-1", "0x1.b383afede77bap+1",
-            "0x1.e27c6478fd331p-8", "-0x1.0000000000000p+0", "-0x1.0000000000000p+0", "0x1.c15d141433402p-1",
-            "0x0.0p+0",
-        ),
-        51391,
-        "b85a38aabb9a62ad7fad2946308e063ea7778d0825c4e1d1aeaf1f132ee4ca82",
-    ),
-    "ftaqc-lag": (
-        (
-            "0x0.0p+0", "-0x1.0000000000000p+0", "0x0.0p+0", "-0x1.0000000000000p+0",
-            "0x0.0p+0", "-0x1.0000000000000p+0", "0x1.a3942d7470158p-1", "0x1.d4c0000000000p+15",
-            "0x0.0p+0", "0x1.18ff55b43ebc6p-3", "0x1.654eaed5a8c00p-7", "0x1.7c7994a49bd00p-7",
-            "0x1.af41b461702f9p-6", "0x1.da6609f816a72p-5", "0x1.2c145522a726cp-8", "0x1.8c376e6c4c1b2p+3",
-            "0x1.42fff11f0bf92p+1", "0x1.e8458e1582794p+0", "0x1.6daac418f390bp-1", "0x1.4c3951e65013cp+0",
-            "0x1.1ee87ee1ab7dbp-8", "-0x1.0000000000000p+0", "-0x1.0000000000000p+0", "0x1.95eea02114106p-1",
-            "0x0.0p+0",
-        ),
-        80352,
-        "4df7ce0fcdb34c814c213c1e6c8e64340beb3ea9cac73c498d4810e40b1cf47b",
-    ),
-}
+GOLDEN = json.loads((Path(__file__).parent / "data" / "paper-golden.json").read_text(encoding="utf-8"))
 
 
-@pytest.mark.parametrize("controller", sorted(EXPECTED))
-def test_paper_preset_flies_bit_identical_to_the_single_dispatching_engine(controller):
-    hexes, transmissions, digest = EXPECTED[controller]
-    res = blfquad.simulate("paper", controller)
-    # the slots the engine had then (the metric window and the link's figures were appended after them, issue 15)
-    assert [float(v).hex() for v in res.summary[: len(hexes)]] == list(hexes)
-    assert res.summary[en.R_MSAMPLES] == res.samples and res.summary[en.R_FROM_K] == 0.0
-    assert res.transmissions == transmissions
-    assert hashlib.sha256(np.ascontiguousarray(res.log).tobytes()).hexdigest() == digest
+@pytest.mark.parametrize("controller", sorted(GOLDEN["figures"]))
+def test_the_paper_preset_gives_the_recorded_figures_to_their_tolerance(controller):
+    """Regression figures (scripts/golden_figures.py), compared to a stated tolerance, not bit for bit: another CPU
+    or C library may round a transcendental function differently in the last bit. A start one ulp off moves these
+    figures by under 1e-13 relative (measured: docs/reproducibility.md), so rtol 1e-7 covers any such machine and
+    still catches every change of the code meant to move them; the status and violations are exact."""
+    want, rtol, tx_rtol = GOLDEN["figures"][controller], GOLDEN["rtol"], GOLDEN["transmissions_rtol"]
+    res = blfquad.simulate("paper", controller, log=False)
+    k = res.constraints
+    assert (res.status, k["violations"]) == (want["status"], want["violations"])
+    assert res.transmissions == pytest.approx(want["transmissions"], rel=tx_rtol)
+    got = {"min_margin": k["min_margin"], "min_margin_raw": k["min_margin_raw"]}
+    got |= {f"{a}_{m}": res.metrics[a][m] for a in ("x", "y", "z", "phi", "theta", "psi") for m in ("mvte", "rmsvte")}
+    assert got == pytest.approx({key: want[key] for key in got}, rel=rtol)
 
 
-@pytest.mark.parametrize("controller", sorted(EXPECTED))
+@pytest.mark.parametrize("controller", sorted(REGISTRY))
+def test_the_engine_and_the_python_loop_fly_the_paper_preset_bit_for_bit(controller):
+    """Two live code paths in one process and one install: the controller's compiled engine and the Python closed
+    loop over the native plant (simulation/loop.py), 10 s of the paper preset, summary, log and final state bit
+    for bit (tests/test_loop.py does the same on hardware-like for three of them)."""
+    cfg, gains = resolve("paper", controller, ["duration_s=10"])
+    a, b = pack(cfg, controller, gains), pack(cfg, controller, gains)
+    log_a, res_a = np.zeros((a.n_ctrl, en.L_SIZE)), en.new_summary()
+    x, f = a.x0.copy(), a.f0.copy()
+    en.run_closed_loop(a.cid, *a.args(x, f), log_a, res_a)
+    plant = NativePlant(b.pp, b.dp, b.n_sub, b.plant_dt)
+    res_b, log_b, _, _ = fly(plant, compiled_law(b.cid, b.cp, b.cs), b, log=True)
+    assert [v.hex() for v in res_a] == [v.hex() for v in res_b]
+    assert np.array_equal(log_a.view(np.int64), np.ascontiguousarray(log_b).view(np.int64))  # NaN == NaN by bits
+    assert np.array_equal(a.cs, b.cs) and np.array_equal(plant.x, x)
+
+
+_PACK_ALL = """
+import hashlib, sys
+from blfquad.control.registry import SPECS
+from blfquad.plant.native import NativePlant
+from blfquad.simulation.build import pack
+from blfquad.simulation.loop import compiled_law, fly
+from blfquad.simulation.runner import resolve
+for c in sorted(SPECS):
+    for preset in ("paper", "hardware-like"):
+        cfg, gains = resolve(preset, c, None)
+        p = pack(cfg, c, gains)
+        h = hashlib.sha256()
+        for a in (p.cp, p.cs, p.pp, p.dp, p.rp, p.x0, p.f0):
+            h.update(a.tobytes())
+        print(c, preset, h.hexdigest())
+"""
+
+
+def test_the_packed_vectors_do_not_depend_on_the_cpu_dispatch_of_numpy_or_openblas():
+    """The parameters every flight starts from are the same bits whichever kernels numpy and OpenBLAS dispatch to
+    (their CPU-dependent paths made a Xeon and an EPYC fly other bits, docs/reproducibility.md): packed in a
+    process with numpy's dispatched features and another OpenBLAS kernel family switched off, they equal this
+    machine's default."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "scripts"))
+    import bits_across_cpus as bits
+
+    def packed(extra: dict[str, str]) -> str:
+        env = {**os.environ, **extra}
+        return subprocess.run([sys.executable, "-c", _PACK_ALL], env=env, capture_output=True, text=True,
+                              check=True).stdout  # fmt: skip
+
+    default = packed({})
+    assert len(default.splitlines()) == 2 * len(REGISTRY)
+    variants = bits.variants()
+    for name in ("numpy-baseline", "openblas-other"):
+        assert packed(variants[name]) == default, name
+
+
+@pytest.mark.parametrize("controller", sorted(REGISTRY))
 def test_the_batch_kernel_of_each_controller_flies_as_its_run_engine(controller):
     """Three 2-s runs (different seeds and masses) in one chunk: the summaries and controller states equal
     those of the per-run engine, exactly."""

@@ -60,9 +60,21 @@ def test_a_changed_figure_is_caught():
     assert any("not stored" in p for p in problems) and any("not on the page" in p for p in problems)
 
 
+def test_a_number_within_its_tolerance_passes_and_one_beyond_it_fails():
+    """One unit of the last printed digit always (a last bit can move a rounding), more only with a case's rtol."""
+    assert ev.within("| ftaqc | 55,940 | 0.0140 |", "| ftaqc | 55,941 | 0.0141 |", 0.0)
+    assert not ev.within("| ftaqc | 55,940 | 0.0140 |", "| ftaqc | 55,942 | 0.0140 |", 0.0)
+    assert not ev.within("| ftaqc | 55,940 | 0.0140 |", "| pid | 55,940 | 0.0140 |", 0.5)  # other words
+    assert ev.within("ok at 1.47 s, 68,365", "ok at 1.47 s, 68,972", 0.01)
+    assert not ev.within("ok at 1.47 s, 68,365", "ok at 1.47 s, 68,972", 0.005)
+    assert ev.within('"rmsvte": 0.013963669921731828', '"rmsvte": 0.013963669921731803', 1e-9)
+    trig = next(c for c in ev.CASES if c.id == "trigger-sweep")
+    assert trig.tolerance("| ftaqc-lag | fixed 1 | ok |") == 0.15 and trig.tolerance("| ftaqc | fixed 1 |") == 0.0
+
+
 def _check(case) -> None:
     fresh = ev.run_case(case)
-    problems = ev.compare(case.id, STORED["cases"].get(case.id), fresh)
+    problems = ev.compare(case.id, STORED["cases"].get(case.id), fresh, case.tolerance)
     assert not problems, "\n".join(problems) + "\n(python scripts/evidence.py --write, then fix the pages)"
 
 

@@ -7,6 +7,9 @@ In the output and its rate (xi, xi_dot = wn tau_2) this is the linear system
     xi'' = -2 p wn xi' - wn^2 (xi - alpha),
 
 whose exact discrete update over a control step h with alpha held is x+ = A_d x + B_d alpha, A_d = expm(A h).
+The matrix exponential is :func:`expm_small` (scaling and squaring of a Taylor series in plain Python floats),
+not scipy's: scipy multiplies through OpenBLAS, whose kernels depend on the CPU, so the filter's coefficients, and
+with them every flight, differed in the last bits from one CPU to another (docs/reproducibility.md).
 The filter's own rate xi_dot is what eq. 31 uses, so no signal is ever differentiated numerically. The filter
 starts at xi(0) = alpha(0), xi_dot(0) = 0, as the paper prescribes.
 
@@ -16,9 +19,9 @@ The same block (other parameters) smooths and differentiates the attitude refere
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
-import scipy.linalg
 
 from blfquad.compiled import hot
 from blfquad.layout import Layout
@@ -43,19 +46,46 @@ STATE.check(globals())
 def filter_params(wn: float, damping: float, h: float) -> np.ndarray:
     """Exact ZOH discretization of eq. 19 at step h [s] (natural frequency wn [rad/s], damping p).
 
-    Memoized (scipy's ``expm`` costs ~0.5 ms, and batches pack the same filters thousands of times); the
-    result is a fresh array each call."""
+    Memoized (batches pack the same filters thousands of times); the result is a fresh array each call."""
     return np.array(_filter_params(float(wn), float(damping), float(h)))
 
 
 @functools.lru_cache(maxsize=4096)
 def _filter_params(wn: float, damping: float, h: float) -> tuple[float, ...]:
-    a = np.array([[0.0, 1.0], [-wn * wn, -2.0 * damping * wn]])
-    m = np.zeros((3, 3))
-    m[:2, :2] = a * h
-    m[:2, 2] = np.array([0.0, wn * wn]) * h
-    e = scipy.linalg.expm(m)
-    return (e[0, 0], e[0, 1], e[1, 0], e[1, 1], e[0, 2], e[1, 2], wn, damping)
+    # The augmented matrix [[A h, B h], [0, 0]] holds A_d and B_d in its exponential (zero-order hold). It is
+    # taken in the balanced coordinates (xi, xi_dot / wn), where every entry is of the order of wn h (in
+    # (xi, xi_dot) the wn^2 h entries dominate and the squarings lose digits), and mapped back by T = diag(1, wn).
+    a = wn * h
+    e = expm_small([[0.0, a, 0.0], [-a, -2.0 * damping * a, a], [0.0, 0.0, 0.0]])
+    return (e[0][0], e[0][1] / wn, e[1][0] * wn, e[1][1], e[0][2], e[1][2] * wn, wn, damping)
+
+
+def _matmul(a: list[list[float]], b: list[list[float]]) -> list[list[float]]:
+    n = len(a)
+    return [[math.fsum(a[i][k] * b[k][j] for k in range(n)) for j in range(n)] for i in range(n)]
+
+
+def expm_small(m: list[list[float]], terms: int = 20) -> list[list[float]]:
+    """exp(m) of a small square matrix (lists of floats), by scaling and squaring: m / 2^s with its infinity
+    norm at most 1/2, its Taylor series to ``terms`` terms (truncation below 0.5^21 / 21! ~ 1e-26 relative), then
+    s squarings. Plain float arithmetic, each sum by ``math.fsum`` (correctly rounded), so the result is the same
+    bit for bit on every IEEE-754 machine. Checked against scipy.linalg.expm (tests/test_control_blocks.py)."""
+    n = len(m)
+    norm = max(sum(abs(v) for v in row) for row in m)
+    s = 0
+    while norm > 0.5:
+        norm *= 0.5
+        s += 1
+    scale = math.ldexp(1.0, -s)
+    a = [[v * scale for v in row] for row in m]
+    eye = [[1.0 if i == j else 0.0 for j in range(n)] for i in range(n)]
+    result, term = [row[:] for row in eye], [row[:] for row in eye]
+    for k in range(1, terms + 1):
+        term = [[v / k for v in row] for row in _matmul(term, a)]
+        result = [[result[i][j] + term[i][j] for j in range(n)] for i in range(n)]
+    for _ in range(s):
+        result = _matmul(result, result)
+    return result
 
 
 @hot(inline="always")

@@ -24,6 +24,7 @@ RBF term and the gravity feed-forward off; the boundary kind and the quantizer a
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Literal
 
 import numpy as np
@@ -166,15 +167,17 @@ def pack_ftaqc(header: np.ndarray, g, cfg) -> np.ndarray:
     cp[F_RBF] = 1.0 if g.rbf else 0.0
     cp[F_SIGN] = float(g.cross_term_sign)
     h = header[H_DT]
-    cp[F_EK1 : F_EK1 + 6] = np.exp(-np.asarray(g.k1) * h)
-    cp[F_EK2 : F_EK2 + 6] = np.exp(-np.asarray(g.k2) * h)
-    cp[F_EW : F_EW + 6] = np.exp(-np.asarray(g.chi) * np.asarray(g.gamma) * h)
+    # math.exp (the C library's, as the compiled code's), not numpy's: numpy dispatches its own exp kernels by
+    # CPU (AVX-512), which round differently in the last bit (docs/reproducibility.md)
+    cp[F_EK1 : F_EK1 + 6] = [math.exp(-k * h) for k in g.k1]
+    cp[F_EK2 : F_EK2 + 6] = [math.exp(-k * h) for k in g.k2]
+    cp[F_EW : F_EW + 6] = [math.exp(-c * gm * h) for c, gm in zip(g.chi, g.gamma, strict=True)]
     step, mult = lattice(g.rbf_centres)
     cp[F_RSTEP] = step
     cp[F_RMULT : F_RMULT + len(mult)] = mult
     cp[F_RMMAX] = float(np.max(np.abs(mult))) if len(mult) else 0.0
     cent = np.asarray(g.rbf_centres, dtype=np.float64)
-    cp[F_RCONST : F_RCONST + len(cent)] = np.exp(-cent * cent / (g.rbf_width * g.rbf_width))
+    cp[F_RCONST : F_RCONST + len(cent)] = [math.exp(-c * c / (g.rbf_width * g.rbf_width)) for c in cent]
     cp[F_WRATE : F_WRATE + 6] = getattr(g, "rate_bandwidth", [0.0] * 6)  # ftaqc: eq. 37's constant delta_i
     cp[F_DMAX : F_DMAX + 6] = getattr(g, "delta_max", [0.0] * 6)
     return cp

@@ -39,6 +39,8 @@ of them off, ``eps = 0`` and unit scales, ``ftaqc-lag`` is ``ftaqc`` exactly (a 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydantic import Field
 
@@ -139,7 +141,7 @@ def pack_ftaqc_lag(header: np.ndarray, g, cfg) -> np.ndarray:
     cp[: ft.CP_SIZE] = ft.pack_ftaqc(scaled, g, cfg)
     tau_n = assumed_lag(cfg)
     cp[A_TAUN] = tau_n
-    cp[A_EA] = np.exp(-h / tau_n) if tau_n > 0.0 else 0.0
+    cp[A_EA] = math.exp(-h / tau_n) if tau_n > 0.0 else 0.0  # the C library's exp (docs/reproducibility.md)
     cp[A_K3] = g.k3
     cp[A_Q2C] = 1.0 if g.actuator_compensation else 0.0
     cp[A_SATM] = 1.0 if g.actuator_saturation_model else 0.0
