@@ -386,7 +386,9 @@ def _example():
     lk = r.link
     lines += [f'"bits_per_s": {lk["bits_per_s"]!r}', f'"entropy_bits_per_s": {lk["entropy_bits_per_s"]!r}']
     lines.append(f'"transmissions": {r.transmissions}')
-    return {"metrics": r.metrics, "constraints": c}, {"docs/result-schema.md": lines}
+    act = r.actuation
+    lines += [f'"{k}": {act[k]!r}' for k in ("rotor_tv_rate_n_per_s", "u1_std", "u1_hf_share", "control_energy_n2s")]
+    return {"metrics": r.metrics, "constraints": c, "actuation": act}, {"docs/result-schema.md": lines}
 
 
 # ---- docs/boundary.md ---------------------------------------------------------------------------------------------

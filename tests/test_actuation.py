@@ -15,7 +15,7 @@ from blfquad.simulation import actuation as ac
 def _fly_signal(f: np.ndarray, u1: np.ndarray, fmax: float, h: float, from_k: int = 0) -> dict:
     """Feed rotor commands f (n x 4, before the clip) and U_1 (n) through the accumulator, as the engine does."""
     acc = np.zeros(ac.AC_SIZE)
-    ac.begin(acc, from_k, h)
+    ac.begin(float(from_k), h, acc, 0)
     clipped = np.clip(f, 0.0, fmax)
     for k in range(len(u1)):
         ac.accumulate(k, f[k], 0, clipped[k], float(u1[k]), fmax, acc, 0)
@@ -28,6 +28,11 @@ def test_the_high_pass_is_scipys_butterworth():
         b, a = scipy.signal.butter(2, edge, "high", fs=1.0 / h)
         b0, b1, b2, a1, a2 = ac.highpass(edge, h)
         assert np.allclose([b0, b1, b2], b, rtol=1e-12) and np.allclose([1.0, a1, a2], a, rtol=1e-12)
+        if edge == ac.HF_EDGE_HZ:  # the compiled begin writes the same coefficients
+            acc = np.zeros(ac.AC_SIZE)
+            ac.begin(0.0, h, acc, 0)
+            got = [*acc[ac.AC_HPB : ac.AC_HPB + 3], *acc[ac.AC_HPA : ac.AC_HPA + 2]]
+            assert np.allclose(got, [b0, b1, b2, a1, a2], rtol=1e-14, atol=0.0)
 
 
 def test_the_figures_are_the_hand_computation():

@@ -186,6 +186,9 @@ def test_summary_statistics_are_numpys_on_runs_csv(reference) -> None:
         v = np.array([float(r[name]) for r in got if r[name] != ""])
         st = doc["metrics"][name]
         assert st["n"] == v.size
+        if v.size == 0:  # the actuation figures of flights shorter than their 2-s start (actuation.START_S)
+            assert name.startswith("act_") and st["mean"] is None
+            continue
         assert st["mean"] == float(np.mean(v)) and st["std"] == float(np.std(v))
         assert st["median"] == float(np.median(v)) and st["p95"] == float(np.percentile(v, 95))
         assert st["worst"] == float(np.min(v) if name in bt.LOWER_IS_WORSE else np.max(v))

@@ -39,6 +39,7 @@ def test_table3_measured_values_equal_each_runs_result_json(reproduced):
         assert run["duration_s"] == 4.0
         for a in TABLE_AXES:
             assert doc["measured"][c][a] == run["metrics"][a]
+        assert doc["actuation"][c] == run["actuation"] and run["actuation"]["samples"] == 2000  # from 2 s of 4
     assert set(doc["measured_equal_budget"]) == set(CONTROLLERS)
     assert set(doc["comparisons"]) == set(COMPARISONS)
     for comp in doc["comparisons"].values():
@@ -63,6 +64,8 @@ def test_markdown_table_has_paper_and_measured_columns_for_each_metric(reproduce
         assert f"| {a} | MVTE | {PAPER_TABLE3['ftaqc'][a]['mvte']:.4f} |" in md
     assert "of 8 measured numbers" in md
     assert "Table 3" in output and "wrote" in output
+    assert md.count("| rotor total-variation rate [N/s] |") == len(COMPARISONS)  # beside each comparison
+    assert "What the rotors were asked to do" in output
 
 
 def test_the_engine_warmer_says_each_engine_it_has_and_a_failing_one_does_not_hang():

@@ -338,6 +338,17 @@ def reproduce(
             markup=False,
             highlight=False,
         )
+    act = doc.get("actuation", {})
+    if act:
+        from blfquad.analysis.reproduce import ACTUATION_ROWS
+
+        acts = Table(title="What the rotors were asked to do (paper preset, from 2 s on; result.json's actuation)")
+        acts.add_column("")
+        for c in act:
+            acts.add_column(c, justify="right")
+        for key, label, fmt in ACTUATION_ROWS:
+            acts.add_row(label, *("-" if act[c].get(key) is None else format(act[c][key], fmt) for c in act))
+        console.print(acts)
     for scen, comp in doc["comparisons"].items():
         wins = ", ".join(f"{n} {w}/8" for n, w in comp["wins_vs_fls_pid"].items())
         bad = [f"{n} {s}" for n, s in comp["status"].items() if s != "ok"]

@@ -95,6 +95,13 @@ LINK_UNITS = {  # the link's figures (summary.METRICS), with their units
     "bits_per_s": " [bit/s]",
     "entropy_bits_per_s": " [bit/s]",
     "float_bits_per_s": " [bit/s]",
+    # what the rotors were asked to do (summary.METRICS' act_*, simulation/actuation.py)
+    "act_saturated_fraction": " [-]",
+    "act_commands_outside_limits": " [count]",
+    "act_rotor_tv_rate_n_per_s": " [N/s]",
+    "act_u1_std": " [m/s^2]",
+    "act_u1_hf_share": " [-]",
+    "act_control_energy_n2s": " [N^2 s]",
 }
 
 

@@ -61,6 +61,7 @@ def comparison(results: dict[str, Result]) -> dict:
         "min_margin": {n: r.constraints["min_margin"] for n, r in results.items()},
         "min_margin_raw": {n: r.constraints["min_margin_raw"] for n, r in results.items()},
         "wins_vs_fls_pid": {n: wins_over_fls_pid(meas, n) for n in results if n != "fls-pid"},
+        "actuation": {n: r.actuation for n, r in results.items()},
     }
 
 
@@ -75,6 +76,7 @@ def table3(results: dict[str, Result], others: dict[str, dict[str, Result]] | No
         "violations": {n: r.constraints["violations"] for n, r in results.items()},
         "transmissions": {n: r.transmissions for n, r in results.items()},
         "link": {n: r.link for n, r in results.items()},
+        "actuation": {n: r.actuation for n, r in results.items()},
         "comparisons": {"paper": comparison(results)},
     }
     for scen, res in (others or {}).items():
@@ -128,7 +130,30 @@ def _comparison_markdown(name: str, comp: dict) -> list[str]:
         + " |",
         "",
     ]
+    if comp.get("actuation"):
+        lines += actuation_markdown(comp["actuation"], names)
     return lines
+
+
+ACTUATION_ROWS = (  # result.json's actuation figures as reproduce's table shows them (simulation/actuation.py)
+    ("saturated_samples", "saturated rotor samples", ",d"),
+    ("commands_outside_limits", "rotor commands outside [0, f_max]", ",d"),
+    ("rotor_tv_rate_n_per_s", "rotor total-variation rate [N/s]", ".1f"),
+    ("u1_std", "U1 std [m/s^2]", ".3f"),
+    ("u1_hf_share", "U1 variance above 5 Hz", ".0%"),
+    ("control_energy_n2s", "control energy [N^2 s]", ",.0f"),
+)
+
+
+def actuation_markdown(act: dict, names: list[str]) -> list[str]:
+    """What the rotors were asked to do, per controller (from 2 s on; saturation over the whole flight)."""
+    cols = [c for c in names if c in act and act[c]]
+    lines = ["Actuation (from 2 s on; saturation over the whole flight; result.json's `actuation`):", ""]
+    lines += ["| | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
+    for key, label, fmt in ACTUATION_ROWS:
+        cells = ["-" if act[c].get(key) is None else format(act[c][key], fmt) for c in cols]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
 
 
 def link_markdown(link: dict) -> list[str]:

@@ -45,7 +45,7 @@ ACTUATION = Layout(
         ("FROM_K", 1, "first control sample counted [sample index]"),
         ("N", 1, "samples counted"),
         ("H", 1, "control step [s]"),
-        ("FPREV", 4, "the previous sample's rotor commands [N] (NaN before the first counted)"),
+        ("FPREV", 4, "the previous sample's rotor commands [N]"),
         ("TV", 1, "sum over counted samples and rotors of |f_j,k - f_j,k-1| [N]"),
         ("OUTSIDE", 1, "rotor commands below 0 N or above f_max, before the clip [count]"),
         ("U1REF", 1, "U_1 of the first counted sample, the shift of the sums below [m/s^2]"),
@@ -74,16 +74,24 @@ def highpass(edge_hz: float, h: float) -> tuple[float, float, float, float, floa
     return norm, -2.0 * norm, norm, 2.0 * (k * k - 1.0) * norm, (1.0 - math.sqrt(2.0) * k + k * k) * norm
 
 
-def begin(acc: np.ndarray, from_k: int, h: float) -> None:
-    """Reset the block ``acc`` (AC_SIZE) for a flight at control step ``h`` whose metric window starts at sample
-    ``from_k``: count from max(from_k, START_S / h)."""
-    acc[:] = 0.0
-    acc[AC_FROM_K] = max(float(from_k), float(round(START_S / h)))
-    acc[AC_H] = h
-    acc[AC_FPREV : AC_FPREV + 4] = np.nan
-    edge = min(HF_EDGE_HZ, 0.45 / h)  # below Nyquist whatever the step
-    acc[AC_HPB : AC_HPB + 3] = highpass(edge, h)[:3]
-    acc[AC_HPA : AC_HPA + 2] = highpass(edge, h)[3:]
+@hot(inline="always")
+def begin(from_k: float, h: float, acc: np.ndarray, o: int) -> None:
+    """Reset the block ``acc[o : o + AC_SIZE]`` for a flight at control step ``h`` [s] whose metric window starts
+    at sample ``from_k``: count from max(from_k, START_S / h). The high-pass is :func:`highpass`'s, with the edge
+    kept below Nyquist whatever the step."""
+    for j in range(AC_SIZE):
+        acc[o + j] = 0.0
+    acc[o + AC_FROM_K] = max(from_k, np.floor(START_S / h + 0.5))
+    acc[o + AC_H] = h
+    edge = min(HF_EDGE_HZ, 0.45 / h)
+    k = np.tan(np.pi * edge * h)
+    r2 = np.sqrt(2.0)
+    norm = 1.0 / (1.0 + r2 * k + k * k)
+    acc[o + AC_HPB] = norm
+    acc[o + AC_HPB + 1] = -2.0 * norm
+    acc[o + AC_HPB + 2] = norm
+    acc[o + AC_HPA] = 2.0 * (k * k - 1.0) * norm
+    acc[o + AC_HPA + 1] = (1.0 - r2 * k + k * k) * norm
 
 
 @hot(inline="always")

@@ -60,6 +60,7 @@ from numba.core import event
 from blfquad.compiled import counts_references, hot
 from blfquad.control import registry
 from blfquad.control.common import (
+    H_DT,
     H_FROM_K,
     H_QON,
     H_QPLACE,
@@ -69,6 +70,7 @@ from blfquad.control.common import (
     OUT_PHI1,
     OUT_PHI2,
     OUT_SIZE,
+    OUT_U,
     OUT_XI,
     OUT_Z1,
     OUT_Z2,
@@ -81,6 +83,8 @@ from blfquad.plant.native import advance_plant
 from blfquad.plant.params import P_FMAX, P_FMIN, P_SENS
 from blfquad.plant.sensing import SP_SIZE, measure, seed_sensor
 from blfquad.scenarios.reference import REF_SIZE, reference
+from blfquad.simulation import actuation
+from blfquad.simulation.actuation import AC_SIZE
 
 CONTROLLER_IDS = registry.IDS  # name -> id (the registration order), live: a registered controller appears
 CONTROLLER_NAMES = registry.NAMES  # id -> name
@@ -141,13 +145,14 @@ SUMMARY = Layout(
         ("TX", 6, "6 transmissions per quantizer slot"),
         ("LEVELS", 6, "6 distinct levels transmitted per slot (signed; codes beyond +-HIST_HALF share a bin)"),
         ("ENTROPY", 6, "6 entropies [bits] of the transmitted levels per slot (their empirical distribution)"),
+        ("ACT", AC_SIZE, "the actuation accumulators (simulation/actuation.py ACTUATION)"),
     ],
     size="R_SIZE",
 )
 (
     R_STATUS, R_STATUS_K, R_WHY, R_FIRST_VIOL_K, R_VIOL, R_VIOL_CH, R_MIN_MARGIN, R_SAMPLES, R_SAT, R_MAXE, R_SSE,
     R_SAT_K, R_SAT_ROTOR, R_MIN_MARGIN_RAW, R_VIOL_RAW, R_FROM_K, R_MSAMPLES, R_LINK, R_LINK_CH, R_TX, R_LEVELS,
-    R_ENTROPY, R_SIZE
+    R_ENTROPY, R_ACT, R_SIZE
 ) = SUMMARY.offsets()
 SUMMARY.check(globals())
 
@@ -233,6 +238,7 @@ def record_sample(
             c = fmax
             clipped = True
         f_cmd[j] = c
+    actuation.accumulate(k, out, OUT_F, f_cmd, out[OUT_U], fmax, res, R_ACT)
     if clipped:
         res[R_SAT] += 1.0
         if res[R_SAT_K] < 0.0:
@@ -352,8 +358,10 @@ def finish_sample(
 
 @hot()
 def begin_summary(cp: np.ndarray, res: np.ndarray) -> None:
-    """Before the first sample: the metric window from the controller's common header (``H_FROM_K``)."""
+    """Before the first sample: the metric window from the controller's common header (``H_FROM_K``), and the
+    actuation figures' accumulators at its control step (``H_DT``)."""
     res[R_FROM_K] = cp[H_FROM_K]
+    actuation.begin(cp[H_FROM_K], cp[H_DT], res, R_ACT)
 
 
 @hot()

@@ -187,7 +187,8 @@ def read_trajectory(data: bytes, format: str) -> np.ndarray:
 
 DOC_KEYS = frozenset(
     "version scenario controller seed duration_s plant_dt_s control_dt_s status status_time_s status_detail metrics "
-    "metrics_window constraints quantizer rotor_saturated_samples events samples trajectory wall_time_s config".split()
+    "metrics_window constraints quantizer rotor_saturated_samples actuation events samples trajectory wall_time_s "
+    "config".split()
 )  # result.json's own fields; any other is an ``extra`` (a backend's notes)
 
 
@@ -301,6 +302,7 @@ class Result:
     version: str
     extra: dict[str, Any] = field(default_factory=dict)
     log_every: int = 1  # control samples between two rows of ``log``
+    stored_actuation: dict[str, Any] | None = None  # a loaded result.json's ``actuation`` (not in its summary)
 
     # ---- status, metrics, events: decoded from the summary vector (simulation/summary.py) -------------------
     @property
@@ -340,6 +342,16 @@ class Result:
     @property
     def constraints(self) -> dict[str, Any]:
         return sm.constraints(self.summary, self.control_dt_s)
+
+    @property
+    def actuation(self) -> dict[str, Any]:
+        """What the rotors were asked to do: saturation, commands outside [0, f_max], the rotor commands' total
+        variation rate, U_1's standard deviation and its share above 5 Hz, the control energy
+        (simulation/actuation.py; result.json ``actuation``). A result.json written before these were counted
+        gives ``{}``."""
+        if self.stored_actuation is not None:
+            return self.stored_actuation
+        return sm.actuation(self.summary)
 
     @property
     def events(self) -> dict[str, Any]:
@@ -443,6 +455,7 @@ class Result:
             "constraints": self.constraints,
             "quantizer": {"transmissions": int(self.transmissions), **self.link},
             "rotor_saturated_samples": sm.rotor_saturated_samples(self.summary),
+            "actuation": self.actuation,
             "events": self.events,
             "samples": self.samples,
             "trajectory": trajectory,
@@ -553,6 +566,7 @@ class Result:
             version=doc["version"],
             extra=extra,
             log_every=log_every,
+            stored_actuation=doc.get("actuation", {}),
         )
 
     def plot(self, path: str | Path | None = None):

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from blfquad.channels import AXES
+from blfquad.simulation import actuation as ac
 from blfquad.simulation import engine as en
 
 STATUS_NAMES = {
@@ -43,7 +44,11 @@ METRICS = tuple(f"{a}_{m}" for a in AXES for m in ("mvte", "rmsvte")) + (
     "bits_per_s",
     "entropy_bits_per_s",
     "float_bits_per_s",
+    # what the rotors are asked to do (issue 21; simulation/actuation.py): from actuation.START_S on
+    *(f"act_{k}" for k in ("saturated_fraction", "commands_outside_limits", "rotor_tv_rate_n_per_s", "u1_std",
+                           "u1_hf_share", "control_energy_n2s")),  # fmt: skip
 )
+ACTUATION_KEYS = tuple(m.removeprefix("act_") for m in METRICS if m.startswith("act_"))
 FLOAT_BITS = 32  # what an unquantized link sends per value: a 32-bit float
 LINK_KEYS = ("bits_per_transmission", "entropy_bits_per_transmission", "bits_per_s", "entropy_bits_per_s")
 LOWER_IS_WORSE = {"min_margin", "min_margin_raw"}  # "worst" is the minimum for these, the maximum for the others
@@ -199,6 +204,13 @@ def rotor_limit(summary: np.ndarray, control_dt_s: float) -> dict[str, Any] | No
     }
 
 
+def actuation(summary: np.ndarray) -> dict[str, Any]:
+    """What the rotors were asked to do (result.json ``actuation``; simulation/actuation.py says what each
+    figure means on a vehicle)."""
+    block = summary[en.R_ACT : en.R_ACT + ac.AC_SIZE]
+    return ac.decode(block, float(summary[en.R_SAT]), float(summary[en.R_SAMPLES]))
+
+
 def metric_values(summary: np.ndarray, transmissions: int, control_dt_s: float) -> dict[str, float | int | None]:
     """Every metric of :data:`METRICS` (as result.json gives them; None for a margin where no barrier applies)."""
     c = constraints(summary, control_dt_s)
@@ -213,6 +225,8 @@ def metric_values(summary: np.ndarray, transmissions: int, control_dt_s: float) 
     for k in range(1, 7):  # placement "commands": four channels, the last two None
         values[f"transmissions_{k}"] = per_channel[k - 1]["transmissions"] if k <= len(per_channel) else None
     values.update({k: lk.get(k) for k in (*LINK_KEYS, "float_bits_per_s")})
+    act = actuation(summary)
+    values.update({f"act_{k}": act[k] for k in ACTUATION_KEYS})
     return {m: values[m] for m in METRICS}
 
 
