@@ -106,7 +106,7 @@ def test_fls_pid_with_zero_fuzzy_scales_is_bit_identical_to_pid(paper_flights):
 def replay_boundary(res, cp: np.ndarray, axis: int, t_end: float) -> np.ndarray:
     """Phi_{i,1} of eqs. 7-8 run afresh on the flight's own logged |e_{i,1}|, up to t_end."""
     bp = cp[cm.H_BND1 : cm.H_BND1 + BP_SIZE].copy()
-    sc = cp[cm.H_BSCALE + axis]
+    sc = cp[cm.H_BSCALE1 + axis]
     bs = boundary_init(bp)
     t = res.column("t")
     z = res.column(f"z1_{AXES[axis]}")

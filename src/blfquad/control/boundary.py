@@ -361,7 +361,18 @@ def boundary_step_at(t: float, z_abs: float, p: np.ndarray, o_bp: int, s: np.nda
     return boundary_update(t, z_abs, p[o_bp : o_bp + BP_SIZE], s[o_bs : o_bs + BS_SIZE])
 
 
-MEMO_SIZE = 3  # the shared evaluation of a boundary that never adjusts: t, Phi, Phi_dot (unscaled)
+MEMO = Layout(  # the shared evaluation of a boundary that never adjusts (boundary_step_shared)
+    "MEMO_",
+    0,
+    [
+        ("T", 1, "the time it was evaluated at [s] (-inf: none yet)"),
+        ("PHI", 1, "Phi there, unscaled [the channel's unit / its scale]"),
+        ("PHI_DOT", 1, "Phi_dot there, unscaled [the same / s]"),
+    ],
+    size="MEMO_SIZE",
+)
+(MEMO_T, MEMO_PHI, MEMO_PHI_DOT, MEMO_SIZE) = MEMO.offsets()
+MEMO.check(globals())
 
 
 @hot(inline="always")
@@ -375,12 +386,12 @@ def boundary_step_shared(
     channel's own."""
     if p[o_bp + BP_ADAPT] != 0.0:
         return boundary_step_at(t, z_abs, p, o_bp, s, o_bs)
-    if s[o_memo] == t:
-        return s[o_memo + 1], s[o_memo + 2]
+    if s[o_memo + MEMO_T] == t:
+        return s[o_memo + MEMO_PHI], s[o_memo + MEMO_PHI_DOT]
     phi, phid = boundary_step_at(t, z_abs, p, o_bp, s, o_bs)
-    s[o_memo] = t
-    s[o_memo + 1] = phi
-    s[o_memo + 2] = phid
+    s[o_memo + MEMO_T] = t
+    s[o_memo + MEMO_PHI] = phi
+    s[o_memo + MEMO_PHI_DOT] = phid
     return phi, phid
 
 

@@ -23,20 +23,35 @@ import scipy.linalg
 from blfquad.compiled import hot
 from blfquad.layout import Layout
 
-FP_SIZE = 8  # [a00, a01, a10, a11, b0, b1, wn, damping]
+PARAMS = Layout(
+    "FP_",
+    0,
+    [
+        ("A00", 1, "A_d[0, 0] = d xi+ / d xi [1], A_d = expm(A h)"),
+        ("A01", 1, "A_d[0, 1] = d xi+ / d xi_dot [s]"),
+        ("A10", 1, "A_d[1, 0] = d xi_dot+ / d xi [1/s]"),
+        ("A11", 1, "A_d[1, 1] = d xi_dot+ / d xi_dot [1]"),
+        ("B0", 1, "B_d[0] = d xi+ / d alpha [1]"),
+        ("B1", 1, "B_d[1] = d xi_dot+ / d alpha [1/s]"),
+        ("WN", 1, "natural frequency wn [rad/s] (the paper's zeta_i of eq. 19)"),
+        ("DAMPING", 1, "damping ratio [1] (the paper's p_i of eq. 19)"),
+    ],
+    size="FP_SIZE",
+)
+(FP_A00, FP_A01, FP_A10, FP_A11, FP_B0, FP_B1, FP_WN, FP_DAMPING, FP_SIZE) = PARAMS.offsets()
+PARAMS.check(globals())
+
 STATE = Layout(
     "FS_",
     0,
     [
-        ("XI", 1, ""),
-        ("XIDOT", 1, ""),
-        ("INIT", 1, ""),
+        ("XI", 1, "the output xi [the input's unit]"),
+        ("XIDOT", 1, "its rate xi_dot [the input's unit / s]"),
+        ("INIT", 1, "0 until the first sample sets xi = alpha (1 after) [1]"),
     ],
     size="FS_SIZE",
 )
-(
-    FS_XI, FS_XIDOT, FS_INIT, FS_SIZE
-) = STATE.offsets()
+(FS_XI, FS_XIDOT, FS_INIT, FS_SIZE) = STATE.offsets()
 STATE.check(globals())
 
 
@@ -55,7 +70,7 @@ def _filter_params(wn: float, damping: float, h: float) -> tuple[float, ...]:
     m[:2, :2] = a * h
     m[:2, 2] = np.array([0.0, wn * wn]) * h
     e = scipy.linalg.expm(m)
-    return (e[0, 0], e[0, 1], e[1, 0], e[1, 1], e[0, 2], e[1, 2], wn, damping)
+    return (e[0, 0], e[0, 1], e[1, 0], e[1, 1], e[0, 2], e[1, 2], wn, damping)  # PARAMS' order
 
 
 @hot(inline="always")
@@ -72,14 +87,14 @@ def filter_output(alpha: float, fp: np.ndarray, fs: np.ndarray) -> tuple[float, 
 def filter_advance(alpha: float, fp: np.ndarray, fs: np.ndarray) -> None:
     """Advance the filter one step with the input alpha held (exact update of eq. 19)."""
     x0, x1 = fs[FS_XI], fs[FS_XIDOT]
-    fs[FS_XI] = fp[0] * x0 + fp[1] * x1 + fp[4] * alpha
-    fs[FS_XIDOT] = fp[2] * x0 + fp[3] * x1 + fp[5] * alpha
+    fs[FS_XI] = fp[FP_A00] * x0 + fp[FP_A01] * x1 + fp[FP_B0] * alpha
+    fs[FS_XIDOT] = fp[FP_A10] * x0 + fp[FP_A11] * x1 + fp[FP_B1] * alpha
 
 
 @hot(inline="always")
 def filter_accel(alpha: float, fp: np.ndarray, fs: np.ndarray) -> float:
     """xi'' at the current sample from eq. 19 itself: -2 p wn xi' - wn^2 (xi - alpha)."""
-    wn, p = fp[6], fp[7]
+    wn, p = fp[FP_WN], fp[FP_DAMPING]
     return -2.0 * p * wn * fs[FS_XIDOT] - wn * wn * (fs[FS_XI] - alpha)
 
 
@@ -97,5 +112,12 @@ def filter_output_at(alpha: float, s: np.ndarray, o_fs: int) -> tuple[float, flo
 def filter_advance_at(alpha: float, p: np.ndarray, o_fp: int, s: np.ndarray, o_fs: int) -> None:
     """:func:`filter_advance` with the parameters at ``p[o_fp:]`` and the state at ``s[o_fs:]``."""
     x0, x1 = s[o_fs + FS_XI], s[o_fs + FS_XIDOT]
-    s[o_fs + FS_XI] = p[o_fp] * x0 + p[o_fp + 1] * x1 + p[o_fp + 4] * alpha
-    s[o_fs + FS_XIDOT] = p[o_fp + 2] * x0 + p[o_fp + 3] * x1 + p[o_fp + 5] * alpha
+    s[o_fs + FS_XI] = p[o_fp + FP_A00] * x0 + p[o_fp + FP_A01] * x1 + p[o_fp + FP_B0] * alpha
+    s[o_fs + FS_XIDOT] = p[o_fp + FP_A10] * x0 + p[o_fp + FP_A11] * x1 + p[o_fp + FP_B1] * alpha
+
+
+@hot(inline="always")
+def filter_accel_at(alpha: float, p: np.ndarray, o_fp: int, s: np.ndarray, o_fs: int) -> float:
+    """:func:`filter_accel` with the parameters at ``p[o_fp:]`` and the state at ``s[o_fs:]``."""
+    wn, damping = p[o_fp + FP_WN], p[o_fp + FP_DAMPING]
+    return -2.0 * damping * wn * s[o_fs + FS_XIDOT] - wn * wn * (s[o_fs + FS_XI] - alpha)

@@ -3,8 +3,8 @@ attitude-reference filter, the thrust clamp, the mapping to rotor commands and t
 
 Every built-in controller has the compiled signature ``step(t, meas, ref, cp, cs, out)``:
 
-* ``meas[12]``: the measured state (layout of :mod:`blfquad.plant.dynamics`);
-* ``ref[12]``: the reference (layout of :mod:`blfquad.scenarios.reference`);
+* ``meas[N_STATE]``: the measured state (layout ``STATE`` of :mod:`blfquad.vectors`: ``X_*``);
+* ``ref[REF_SIZE]``: the reference (layout ``REFERENCE`` of :mod:`blfquad.vectors`: ``REF_*``);
 * ``cp``: float64 parameters, a common header (``H_*``) followed by the controller's own block;
 * ``cs``: float64 state, a common header (``S_*``) followed by the controller's own block (updated in place);
 * ``out[OUT_SIZE]``: rotor force commands and the signals the log keeps (``OUT_*``).
@@ -21,13 +21,14 @@ from __future__ import annotations
 import numpy as np
 
 from blfquad.compiled import hot
-from blfquad.control.boundary import BP_SIZE, BS_SIZE, MEMO_SIZE, boundary_init, boundary_step_at
-from blfquad.control.command_filter import FP_SIZE, FS_SIZE, filter_advance_at, filter_output_at
+from blfquad.control.boundary import BP_SIZE, BS_SIZE, MEMO_SIZE, MEMO_T, boundary_init, boundary_step_at
+from blfquad.control.command_filter import FP_SIZE, FS_SIZE, filter_accel_at, filter_advance_at, filter_output_at
 from blfquad.control.extraction import extract_attitude
 from blfquad.control.quantizer import QS_CODE, QS_OUT, QS_SIZE, QT_SIZE, quantizer_init, quantizer_step_tab
 from blfquad.layout import Layout
 from blfquad.plant.mixing import inputs_to_forces
 from blfquad.plant.params import P_SIZE
+from blfquad.vectors import REF_PSI, REF_X, REF_Y, REF_Z, X_PHI, X_PSI, X_THETA, X_X, X_Y, X_Z
 
 # ---- parameter header: every controller's cp starts with it --------------------------------------------------------
 HEADER = Layout(
@@ -48,7 +49,8 @@ HEADER = Layout(
         ("VEH", P_SIZE, "nominal vehicle, packed (P_SIZE)"),
         ("BND1", BP_SIZE, "boundary Phi_{i,1} parameters (BP_SIZE), all channels"),
         ("BND2", BP_SIZE, "boundary Phi_{i,2} parameters"),
-        ("BSCALE", 12, "6 per-channel scale factors of Phi_{i,1} and 6 of Phi_{i,2}"),
+        ("BSCALE1", 6, "6 per-channel scale factors of Phi_{i,1} (boundary.scale) [1]"),
+        ("BSCALE2", 6, "6 of Phi_{i,2} (boundary2.scale) [1]"),
         ("TRIG", 1, "event trigger of the link (TRIGGERS): 0 none (send on change), 1 relative, 2 fixed"),
         ("TRIG_REL", 1, "relative rule: delta_t of |Q(u) - v| >= delta_t |v| + m; fixed rule: unused"),
         ("TRIG_ABS", 1, "relative rule: m; fixed rule: the threshold m of |Q(u) - v| >= m"),
@@ -59,7 +61,7 @@ HEADER = Layout(
 )
 (
     H_DT, H_QON, H_QPLACE, H_RHO, H_UMIN, H_U3MIN, H_TILT, H_U1MAX, H_U1MIN, H_G, H_ATTF, H_VEH, H_BND1, H_BND2,
-    H_BSCALE, H_TRIG, H_TRIG_REL, H_TRIG_ABS, H_FROM_K, H_QTAB, H_SIZE
+    H_BSCALE1, H_BSCALE2, H_TRIG, H_TRIG_REL, H_TRIG_ABS, H_FROM_K, H_QTAB, H_SIZE
 ) = HEADER.offsets()
 HEADER.check(globals())
 
@@ -73,7 +75,8 @@ STATE_HEADER = Layout(
     [
         ("TRANS", 1, "transmissions (changes of any quantized value)"),
         ("Q", 6 * QS_SIZE, "6 quantizer states"),
-        ("ATTF", 2 * FS_SIZE, "2 attitude reference filters (phi_d, theta_d)"),
+        ("ATTF_PHI", FS_SIZE, "the attitude reference filter of phi_d (FS_SIZE)"),
+        ("ATTF_THETA", FS_SIZE, "that of theta_d"),
         ("BND1", 6 * BS_SIZE, "6 boundary states for Phi_{i,1}"),
         ("BND2", 6 * BS_SIZE, "6 boundary states for Phi_{i,2}"),
         ("BND2_MEMO", MEMO_SIZE, "Phi_{i,2} shared by the channels while it never adjusts (boundary_step_shared)"),
@@ -84,9 +87,24 @@ STATE_HEADER = Layout(
     size="S_SIZE",
 )
 (
-    S_TRANS, S_Q, S_ATTF, S_BND1, S_BND2, S_BND2_MEMO, S_HELD, S_TX, S_HIST, S_SIZE
+    S_TRANS, S_Q, S_ATTF_PHI, S_ATTF_THETA, S_BND1, S_BND2, S_BND2_MEMO, S_HELD, S_TX, S_HIST, S_SIZE
 ) = STATE_HEADER.offsets()
 STATE_HEADER.check(globals())
+
+# ---- the attitude references within the output (out[OUT_ATT + ATT_*]) -------------------------------------------
+ATT_REF = Layout(
+    "ATT_",
+    0,
+    [
+        ("PHI", 1, "phi_d [rad], filtered (eqs. 49, 19)"),
+        ("THETA", 1, "theta_d [rad], filtered (eqs. 50, 19)"),
+        ("PHI_DOT", 1, "phi_d_dot [rad/s], the filter's rate (eq. 24's Xi_d-dot of the roll channel)"),
+        ("THETA_DOT", 1, "theta_d_dot [rad/s]"),
+    ],
+    size="ATT_SIZE",
+)
+(ATT_PHI, ATT_THETA, ATT_PHI_DOT, ATT_THETA_DOT, ATT_SIZE) = ATT_REF.offsets()
+ATT_REF.check(globals())
 
 # ---- output vector: what a step writes -----------------------------------------------------------------------------
 OUTPUT = Layout(
@@ -101,7 +119,7 @@ OUTPUT = Layout(
         ("Z2", 6, "z_{i,2} (baselines: 0)"),
         ("PHI1", 6, "Phi_{i,1}"),
         ("PHI2", 6, "Phi_{i,2} (baselines: inf)"),
-        ("ATT", 4, "phi_d, theta_d, phi_d_dot, theta_d_dot as used by the attitude channels"),
+        ("ATT", ATT_SIZE, "the attitude references the attitude channels track, laid out as ATT_REF (ATT_*)"),
         ("XI", 6, "xi_i, the filtered virtual control x_{i,2} tracks (raw e_{i,2} = x_{i,2} - xi_i; baselines: 0)"),
     ],
     size="OUT_SIZE",
@@ -122,7 +140,7 @@ def init_common_state(cp: np.ndarray, size: int) -> np.ndarray:
         cs[S_Q + i * QS_SIZE : S_Q + (i + 1) * QS_SIZE] = q0
         cs[S_BND1 + i * BS_SIZE : S_BND1 + (i + 1) * BS_SIZE] = b1
         cs[S_BND2 + i * BS_SIZE : S_BND2 + (i + 1) * BS_SIZE] = b2
-    cs[S_BND2_MEMO] = -np.inf  # no time yet (a flight starts at t = 0)
+    cs[S_BND2_MEMO + MEMO_T] = -np.inf  # no time yet (a flight starts at t = 0)
     return cs
 
 
@@ -206,15 +224,14 @@ def attitude_reference(
 
     Also advances the two filters with the raw inputs for the next sample.
     """
-    o_phi, o_th = S_ATTF, S_ATTF + FS_SIZE
-    p, pd = filter_output_at(phi_raw, cs, o_phi)
-    q, qd = filter_output_at(theta_raw, cs, o_th)
-    wn, zeta = cp[H_ATTF + 6], cp[H_ATTF + 7]  # filter_accel, in place
-    pdd = -2.0 * zeta * wn * cs[o_phi + 1] - wn * wn * (cs[o_phi] - phi_raw)
-    qdd = -2.0 * zeta * wn * cs[o_th + 1] - wn * wn * (cs[o_th] - theta_raw)
+    o_phi, o_th = S_ATTF_PHI, S_ATTF_THETA
+    phi_d, phi_d_dot = filter_output_at(phi_raw, cs, o_phi)
+    theta_d, theta_d_dot = filter_output_at(theta_raw, cs, o_th)
+    phi_d_ddot = filter_accel_at(phi_raw, cp, H_ATTF, cs, o_phi)
+    theta_d_ddot = filter_accel_at(theta_raw, cp, H_ATTF, cs, o_th)
     filter_advance_at(phi_raw, cp, H_ATTF, cs, o_phi)
     filter_advance_at(theta_raw, cp, H_ATTF, cs, o_th)
-    return p, q, pd, qd, pdd, qdd
+    return phi_d, theta_d, phi_d_dot, theta_d_dot, phi_d_ddot, theta_d_ddot
 
 
 @hot(forceinline=True)
@@ -230,9 +247,10 @@ def position_stage(
     qz = quantize_channel(2, uz, cp, cs)
     out[OUT_UQ], out[OUT_UQ + 1], out[OUT_UQ + 2] = qx, qy, qz
     phi_raw, theta_raw, u1 = extract_attitude(qx, qy, qz, psi_d, cp[H_U3MIN], cp[H_TILT])
-    phd, thd, phdd, thdd, phddd, thddd = attitude_reference(phi_raw, theta_raw, cp, cs)
-    out[OUT_ATT], out[OUT_ATT + 1], out[OUT_ATT + 2], out[OUT_ATT + 3] = phd, thd, phdd, thdd
-    return u1, phd, thd, phdd, thdd, phddd, thddd
+    phi_d, theta_d, phi_d_dot, theta_d_dot, phi_d_ddot, theta_d_ddot = attitude_reference(phi_raw, theta_raw, cp, cs)
+    out[OUT_ATT + ATT_PHI], out[OUT_ATT + ATT_THETA] = phi_d, theta_d
+    out[OUT_ATT + ATT_PHI_DOT], out[OUT_ATT + ATT_THETA_DOT] = phi_d_dot, theta_d_dot
+    return u1, phi_d, theta_d, phi_d_dot, theta_d_dot, phi_d_ddot, theta_d_ddot
 
 
 @hot(forceinline=True)
@@ -259,12 +277,24 @@ def finish(u1: float, u2: float, u3: float, u4: float, cp: np.ndarray, cs: np.nd
     inputs_to_forces(uu, cp[H_VEH : H_VEH + P_SIZE], out[OUT_F : OUT_F + 4])
 
 
+@hot(inline="always")
+def tracking_error_e1(x: np.ndarray, ref: np.ndarray, phi_d: float, theta_d: float, e1: np.ndarray) -> None:
+    """e_{i,1} of the six channels (eq. 18) into ``e1``: the position and the yaw of the state ``x`` against the
+    reference, roll and pitch against the attitude references phi_d, theta_d (eqs. 49-50), as in Figures 8-9."""
+    e1[0] = x[X_X] - ref[REF_X]
+    e1[1] = x[X_Y] - ref[REF_Y]
+    e1[2] = x[X_Z] - ref[REF_Z]
+    e1[3] = x[X_PHI] - phi_d
+    e1[4] = x[X_THETA] - theta_d
+    e1[5] = x[X_PSI] - ref[REF_PSI]
+
+
 @hot(forceinline=True)
 def monitor_constraints(t: float, e1: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """For a controller without barriers: run the Phi_{i,1} boundary on its own errors, so that constraint
     violations are measured against the boundary the proposed controller would have used (docs/result-schema.md)."""
     for i in range(6):
-        sc = cp[H_BSCALE + i]
+        sc = cp[H_BSCALE1 + i]
         phi, _ = boundary_step_at(t, abs(e1[i]) / sc, cp, H_BND1, cs, S_BND1 + i * BS_SIZE)
         out[OUT_Z1 + i] = e1[i]
         out[OUT_PHI1 + i] = sc * phi

@@ -35,7 +35,8 @@ from blfquad.control.command_filter import FP_SIZE, FS_SIZE, filter_advance_at, 
 from blfquad.control.common import (
     H_BND1,
     H_BND2,
-    H_BSCALE,
+    H_BSCALE1,
+    H_BSCALE2,
     H_DT,
     H_G,
     H_SIZE,
@@ -57,6 +58,28 @@ from blfquad.control.spec import ControllerSpec, Start
 from blfquad.errors import ConfigError
 from blfquad.layout import Layout
 from blfquad.scenarios.fields import PosFloat, PosVec6, Strict
+from blfquad.vectors import (
+    REF_PSI,
+    REF_PSI_DOT,
+    REF_VX,
+    REF_VY,
+    REF_VZ,
+    REF_X,
+    REF_Y,
+    REF_Z,
+    X_PHI,
+    X_PHI_DOT,
+    X_PSI,
+    X_PSI_DOT,
+    X_THETA,
+    X_THETA_DOT,
+    X_VX,
+    X_VY,
+    X_VZ,
+    X_X,
+    X_Y,
+    X_Z,
+)
 
 MAX_NODES = 32
 
@@ -226,7 +249,7 @@ def ftaqc_channel(
     # step 1-2: first error and its barrier (eqs. 18, 20, 7-8)
     e1 = x1 - xd
     z1 = e1 - q1
-    sc1 = cp[H_BSCALE + i]
+    sc1 = cp[H_BSCALE1 + i]
     phi1, phi1d = boundary_step_at(t, (abs(z1) + e_extra) / sc1, cp, H_BND1, cs, S_BND1 + i * BS_SIZE)
     phi1 *= sc1
     phi1d *= sc1
@@ -239,7 +262,7 @@ def ftaqc_channel(
     # step 5: second error and its barrier
     e2 = x2 - xi
     z2 = e2 - q2
-    sc2 = cp[H_BSCALE + 6 + i]
+    sc2 = cp[H_BSCALE2 + i]
     phi2, phi2d = boundary_step_shared(t, abs(z2) / sc2, cp, H_BND2, cs, S_BND2 + i * BS_SIZE, S_BND2_MEMO)
     phi2 *= sc2
     phi2d *= sc2
@@ -295,23 +318,24 @@ def ftaqc_channel(
 def ftaqc_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """One control sample of ``ftaqc``: position channels, extraction, attitude channels, rotor commands."""
     g_ff = -cp[H_G] if cp[F_GRAV] != 0.0 else 0.0
-    ux = ftaqc_channel(np.int64(0), t, meas[0], meas[6], ref[0], ref[3], 0.0, cp, cs, out, 0.0)
-    uy = ftaqc_channel(np.int64(1), t, meas[1], meas[7], ref[1], ref[4], 0.0, cp, cs, out, 0.0)
-    uz = ftaqc_channel(np.int64(2), t, meas[2], meas[8], ref[2], ref[5], g_ff, cp, cs, out, 0.0)
-    u1, phd, thd, phdd, thdd, _, _ = position_stage(ux, uy, uz, ref[9], cp, cs, out)
-    u4 = ftaqc_channel(np.int64(3), t, meas[3], meas[9], phd, phdd, 0.0, cp, cs, out, 0.0)
-    u5 = ftaqc_channel(np.int64(4), t, meas[4], meas[10], thd, thdd, 0.0, cp, cs, out, 0.0)
-    u6 = ftaqc_channel(np.int64(5), t, meas[5], meas[11], ref[9], ref[10], 0.0, cp, cs, out, 0.0)
+    ux = ftaqc_channel(np.int64(0), t, meas[X_X], meas[X_VX], ref[REF_X], ref[REF_VX], 0.0, cp, cs, out, 0.0)
+    uy = ftaqc_channel(np.int64(1), t, meas[X_Y], meas[X_VY], ref[REF_Y], ref[REF_VY], 0.0, cp, cs, out, 0.0)
+    uz = ftaqc_channel(np.int64(2), t, meas[X_Z], meas[X_VZ], ref[REF_Z], ref[REF_VZ], g_ff, cp, cs, out, 0.0)
+    u1, phi_d, theta_d, phi_d_dot, theta_d_dot, _, _ = position_stage(ux, uy, uz, ref[REF_PSI], cp, cs, out)
+    u4 = ftaqc_channel(np.int64(3), t, meas[X_PHI], meas[X_PHI_DOT], phi_d, phi_d_dot, 0.0, cp, cs, out, 0.0)
+    u5 = ftaqc_channel(np.int64(4), t, meas[X_THETA], meas[X_THETA_DOT], theta_d, theta_d_dot, 0.0, cp, cs, out, 0.0)
+    psi_d, psi_d_dot = ref[REF_PSI], ref[REF_PSI_DOT]
+    u6 = ftaqc_channel(np.int64(5), t, meas[X_PSI], meas[X_PSI_DOT], psi_d, psi_d_dot, 0.0, cp, cs, out, 0.0)
     attitude_stage(u1, u4, u5, u6, cp, cs, out)
 
 
-# the channels whose reference is known before the flight: (axis, state index, rate index, ref index,
-# ref-rate index, unit)
+# the channels whose reference is known before the flight: channel -> (axis, state index, rate index, ref index,
+# ref-rate index, unit), from the named vectors (blfquad/vectors.py)
 _KNOWN = {
-    0: ("x", 0, 6, 0, 3, "m"),
-    1: ("y", 1, 7, 1, 4, "m"),
-    2: ("z", 2, 8, 2, 5, "m"),
-    5: ("psi", 5, 11, 9, 10, "rad"),
+    0: ("x", X_X, X_VX, REF_X, REF_VX, "m"),
+    1: ("y", X_Y, X_VY, REF_Y, REF_VY, "m"),
+    2: ("z", X_Z, X_VZ, REF_Z, REF_VZ, "m"),
+    5: ("psi", X_PSI, X_PSI_DOT, REF_PSI, REF_PSI_DOT, "rad"),
 }
 
 
@@ -322,14 +346,14 @@ def check_initial_barrier(cfg: object, gains: FtaqcGains, start: Start) -> None:
     Raises ConfigError naming the key: eqs. 22 and 29 are undefined outside."""
     header, x0, ref = start.header, start.x0, start.ref0
     bp1 = header[H_BND1:H_BND2]
-    bp2 = header[H_BND2:H_BSCALE]
+    bp2 = header[H_BND2:H_BSCALE1]
     phi1_0, phi1d_0, _ = boundary_eval(0.0, bp1, boundary_init(bp1))
     phi2_0, _, _ = boundary_eval(0.0, bp2, boundary_init(bp2))
     widen = getattr(gains, "phi2_scale", [1.0] * 6)
     for i, (axis, ix, iv, ir, ird, unit) in _KNOWN.items():
-        sc1 = header[H_BSCALE + i]
+        sc1 = header[H_BSCALE1 + i]
         phi1, phi1d = sc1 * phi1_0, sc1 * phi1d_0
-        phi2 = header[H_BSCALE + 6 + i] * widen[i] * phi2_0
+        phi2 = header[H_BSCALE2 + i] * widen[i] * phi2_0
         e1 = x0[ix] - ref[ir]
         key = "initial.euler" if axis == "psi" else "initial.position"
         if not abs(e1) < phi1:

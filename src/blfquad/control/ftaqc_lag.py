@@ -46,7 +46,7 @@ from blfquad.compiled import hot
 from blfquad.control import ftaqc as ft
 from blfquad.control.command_filter import FP_SIZE, FS_SIZE, filter_advance_at, filter_output_at, filter_params
 from blfquad.control.common import (
-    H_BSCALE,
+    H_BSCALE2,
     H_DT,
     H_G,
     H_U1MAX,
@@ -62,6 +62,25 @@ from blfquad.errors import ConfigError
 from blfquad.layout import Layout
 from blfquad.plant.params import P_B, P_FMAX, P_FMIN, P_JXX, P_JYY, P_JZZ, P_K, P_L, P_M
 from blfquad.scenarios.fields import NonNeg, NonNegVec6, PosFloat, PosVec6
+from blfquad.vectors import (
+    REF_AX,
+    REF_PSI,
+    REF_PSI_DOT,
+    REF_VX,
+    REF_VY,
+    REF_VZ,
+    REF_X,
+    REF_Y,
+    REF_Z,
+    X_PHI,
+    X_PHI_DOT,
+    X_PSI,
+    X_PSI_DOT,
+    X_THETA,
+    X_THETA_DOT,
+    X_VX,
+    X_X,
+)
 
 MAX_DELAY_STEPS = 200  # predictor ring length (control steps)
 GOV_KP = 5.7735026894  # peak |o''| T^2 / |o0| of the governor's position part (10 / sqrt(3))
@@ -98,13 +117,14 @@ STATE = Layout(
         ("INIT", 1, "0 until the first sample"),
         ("RING", 3 * MAX_DELAY_STEPS, "MAX_DELAY_STEPS x 3 commanded accelerations"),
         ("HEAD", 1, "next ring slot"),
-        ("PM", 6, "scratch: the predicted position (3) and velocity (3)"),
+        ("PM_POS", 3, "scratch: the predicted position [m]"),
+        ("PM_VEL", 3, "scratch: the predicted velocity [m/s]"),
         ("GOV", 18, "3 x 6 coefficients of the governor's offset polynomial o_j(s), s = t / T_g"),
         ("TG", 1, "the governor's duration T_g, sized at the first sample"),
     ],
     size="BS_SIZE",
 )
-(B_A, B_FS, B_INIT, B_RING, B_HEAD, B_PM, B_GOV, B_TG, BS_SIZE) = STATE.offsets()
+(B_A, B_FS, B_INIT, B_RING, B_HEAD, B_PM_POS, B_PM_VEL, B_GOV, B_TG, BS_SIZE) = STATE.offsets()
 STATE.check(globals())
 
 
@@ -134,7 +154,7 @@ def pack_ftaqc_lag(header: np.ndarray, g, cfg) -> np.ndarray:
 
     h = header[H_DT]
     scaled = header.copy()
-    scaled[H_BSCALE + 6 : H_BSCALE + 12] *= np.asarray(g.phi2_scale)
+    scaled[H_BSCALE2 : H_BSCALE2 + 6] *= np.asarray(g.phi2_scale)
     cp = np.zeros(A_SIZE)
     cp[: ft.CP_SIZE] = ft.pack_ftaqc(scaled, g, cfg)
     tau_n = assumed_lag(cfg)
@@ -173,10 +193,10 @@ def init_ftaqc_lag(cp: np.ndarray) -> np.ndarray:
 @hot(forceinline=True)
 def predict(meas: np.ndarray, cp: np.ndarray, cs: np.ndarray) -> None:
     """Item 3: position and velocity carried over the assumed delay with the commanded accelerations of the
-    last n_D samples (oldest first, trapezoidal in position), into cs[B_PM:] (positions, then velocities)."""
+    last n_D samples (oldest first, trapezoidal in position), into cs[B_PM_POS:] and cs[B_PM_VEL:]."""
     for j in range(3):
-        cs[B_PM + j] = meas[j]
-        cs[B_PM + 3 + j] = meas[6 + j]
+        cs[B_PM_POS + j] = meas[X_X + j]
+        cs[B_PM_VEL + j] = meas[X_VX + j]
     n = int(cp[A_ND])
     if n == 0:
         return
@@ -186,8 +206,8 @@ def predict(meas: np.ndarray, cp: np.ndarray, cs: np.ndarray) -> None:
         o = B_RING + 3 * ((head - m) % MAX_DELAY_STEPS)
         for j in range(3):
             a = cs[o + j]
-            cs[B_PM + j] += h * (cs[B_PM + 3 + j] + 0.5 * h * a)
-            cs[B_PM + 3 + j] += h * a
+            cs[B_PM_POS + j] += h * (cs[B_PM_VEL + j] + 0.5 * h * a)
+            cs[B_PM_VEL + j] += h * a
 
 
 @hot(forceinline=True)
@@ -266,15 +286,15 @@ def governor_init(cs: np.ndarray, ref: np.ndarray, cp: np.ndarray) -> None:
     ag = cp[A_AG]
     tg = cp[A_TMIN]
     for j in range(3):
-        dp, dv = cs[B_PM + j] - ref[j], cs[B_PM + 3 + j] - ref[3 + j]
+        dp, dv = cs[B_PM_POS + j] - ref[REF_X + j], cs[B_PM_VEL + j] - ref[REF_VX + j]
         tg = max(tg, GOV_KV * abs(dv) / ag, np.sqrt(GOV_KP * abs(dp) / ag))
     tg = min(tg, cp[A_TMAX])
     cs[B_TG] = tg
     for j in range(3):
-        a0 = cs[B_PM + j] - ref[j]
-        dv = cs[B_PM + 3 + j] - ref[3 + j]
+        a0 = cs[B_PM_POS + j] - ref[REF_X + j]
+        dv = cs[B_PM_VEL + j] - ref[REF_VX + j]
         a1 = 3.0 * a0 + dv * tg
-        a2 = 6.0 * a0 + 3.0 * dv * tg - 0.5 * ref[6 + j] * tg * tg
+        a2 = 6.0 * a0 + 3.0 * dv * tg - 0.5 * ref[REF_AX + j] * tg * tg
         # (1 - s)^3 (a0 + a1 s + a2 s^2), (1 - s)^3 = 1 - 3 s + 3 s^2 - s^3
         o = B_GOV + 6 * j
         cs[o] = a0
@@ -305,7 +325,7 @@ def governor_offset(j: int, t: float, cp: np.ndarray, cs: np.ndarray) -> tuple[f
 @hot(forceinline=True)
 def body_z(meas: np.ndarray) -> tuple[float, float, float]:
     """The body z axis in the world frame from the measured ZYX angles (eq. 1's translational rows)."""
-    phi, theta, psi = meas[3], meas[4], meas[5]
+    phi, theta, psi = meas[X_PHI], meas[X_THETA], meas[X_PSI]
     cf, sf, ct, st, cps, sps = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
     return cf * st * cps + sf * sps, cf * st * sps - sf * cps, cf * ct
 
@@ -327,14 +347,18 @@ def ftaqc_lag_step(
         ox, oxd = governor_offset(0, t, cp, cs)
         oy, oyd = governor_offset(1, t, cp, cs)
         oz, ozd = governor_offset(2, t, cp, cs)
-    p0, p1, p2, v0, v1, v2 = cs[B_PM], cs[B_PM + 1], cs[B_PM + 2], cs[B_PM + 3], cs[B_PM + 4], cs[B_PM + 5]
-    ux = ft.ftaqc_channel(np.int64(0), t, p0, v0, ref[0] + ox, ref[3] + oxd, 0.0, cp, cs, out, abs(ox))
-    uy = ft.ftaqc_channel(np.int64(1), t, p1, v1, ref[1] + oy, ref[4] + oyd, 0.0, cp, cs, out, abs(oy))
-    uz = ft.ftaqc_channel(np.int64(2), t, p2, v2, ref[2] + oz, ref[5] + ozd, g_ff, cp, cs, out, abs(oz))
-    v1, phd, thd, phdd, thdd, _, _ = position_stage(ux, uy, uz, ref[9], cp, cs, out)
-    v4 = ft.ftaqc_channel(np.int64(3), t, meas[3], meas[9], phd, phdd, 0.0, cp, cs, out, 0.0)
-    v5 = ft.ftaqc_channel(np.int64(4), t, meas[4], meas[10], thd, thdd, 0.0, cp, cs, out, 0.0)
-    v6 = ft.ftaqc_channel(np.int64(5), t, meas[5], meas[11], ref[9], ref[10], 0.0, cp, cs, out, 0.0)
+    px, py, pz = cs[B_PM_POS], cs[B_PM_POS + 1], cs[B_PM_POS + 2]  # the predicted position and velocity
+    vx, vy, vz = cs[B_PM_VEL], cs[B_PM_VEL + 1], cs[B_PM_VEL + 2]
+    ux = ft.ftaqc_channel(np.int64(0), t, px, vx, ref[REF_X] + ox, ref[REF_VX] + oxd, 0.0, cp, cs, out, abs(ox))
+    uy = ft.ftaqc_channel(np.int64(1), t, py, vy, ref[REF_Y] + oy, ref[REF_VY] + oyd, 0.0, cp, cs, out, abs(oy))
+    uz = ft.ftaqc_channel(np.int64(2), t, pz, vz, ref[REF_Z] + oz, ref[REF_VZ] + ozd, g_ff, cp, cs, out, abs(oz))
+    v1, phi_d, theta_d, phi_d_dot, theta_d_dot, _, _ = position_stage(ux, uy, uz, ref[REF_PSI], cp, cs, out)
+    v4 = ft.ftaqc_channel(np.int64(3), t, meas[X_PHI], meas[X_PHI_DOT], phi_d, phi_d_dot, 0.0, cp, cs, out, 0.0)
+    v5 = ft.ftaqc_channel(
+        np.int64(4), t, meas[X_THETA], meas[X_THETA_DOT], theta_d, theta_d_dot, 0.0, cp, cs, out, 0.0
+    )
+    psi_d, psi_d_dot = ref[REF_PSI], ref[REF_PSI_DOT]
+    v6 = ft.ftaqc_channel(np.int64(5), t, meas[X_PSI], meas[X_PSI_DOT], psi_d, psi_d_dot, 0.0, cp, cs, out, 0.0)
     u1, d1 = actuator_lead(0, v1, cp, cs)
     u1 = min(max(u1, cp[H_U1MIN]), cp[H_U1MAX])
     u4, d4 = actuator_lead(1, v4, cp, cs)

@@ -32,11 +32,38 @@ from blfquad.control.common import (
     init_common_state,
     monitor_constraints,
     position_stage,
+    tracking_error_e1,
 )
 from blfquad.control.fuzzy import SCRATCH_SIZE, fuzzy_gains_into
 from blfquad.control.spec import ControllerSpec
 from blfquad.layout import Layout
 from blfquad.scenarios.fields import NonNeg, PosFloat, PosVec6, Strict
+from blfquad.vectors import (
+    REF_AX,
+    REF_AY,
+    REF_AZ,
+    REF_PSI,
+    REF_PSI_DDOT,
+    REF_PSI_DOT,
+    REF_VX,
+    REF_VY,
+    REF_VZ,
+    REF_X,
+    REF_Y,
+    REF_Z,
+    X_PHI,
+    X_PHI_DOT,
+    X_PSI,
+    X_PSI_DOT,
+    X_THETA,
+    X_THETA_DOT,
+    X_VX,
+    X_VY,
+    X_VZ,
+    X_X,
+    X_Y,
+    X_Z,
+)
 
 # ---- parameters after the common header ----------------------------------------------------------------------------
 PARAMS = Layout(
@@ -139,16 +166,18 @@ def cascade_step(
     """The cascade shared by ``pid`` and ``fls-pid``."""
     # the axis index as an int64, not a literal: numba would compile pid_axis once per literal value
     e1 = out[OUT_Z1 : OUT_Z1 + 6]
-    ux = pid_axis(np.int64(0), ref[0] - meas[0], ref[3] - meas[6], ref[6], cp, cs, fuzzy)
-    uy = pid_axis(np.int64(1), ref[1] - meas[1], ref[4] - meas[7], ref[7], cp, cs, fuzzy)
-    uz = pid_axis(np.int64(2), ref[2] - meas[2], ref[5] - meas[8], ref[8], cp, cs, fuzzy) + cp[H_G]
-    u1, phd, thd, phdd, thdd, phddd, thddd = position_stage(ux, uy, uz, ref[9], cp, cs, out)
-    u4 = pid_axis(np.int64(3), phd - meas[3], phdd - meas[9], phddd, cp, cs, fuzzy)
-    u5 = pid_axis(np.int64(4), thd - meas[4], thdd - meas[10], thddd, cp, cs, fuzzy)
-    u6 = pid_axis(np.int64(5), ref[9] - meas[5], ref[10] - meas[11], ref[11], cp, cs, fuzzy)
+    ux = pid_axis(np.int64(0), ref[REF_X] - meas[X_X], ref[REF_VX] - meas[X_VX], ref[REF_AX], cp, cs, fuzzy)
+    uy = pid_axis(np.int64(1), ref[REF_Y] - meas[X_Y], ref[REF_VY] - meas[X_VY], ref[REF_AY], cp, cs, fuzzy)
+    uz = pid_axis(np.int64(2), ref[REF_Z] - meas[X_Z], ref[REF_VZ] - meas[X_VZ], ref[REF_AZ], cp, cs, fuzzy) + cp[H_G]
+    u1, phi_d, theta_d, phi_d_dot, theta_d_dot, phi_d_ddot, theta_d_ddot = position_stage(
+        ux, uy, uz, ref[REF_PSI], cp, cs, out
+    )
+    u4 = pid_axis(np.int64(3), phi_d - meas[X_PHI], phi_d_dot - meas[X_PHI_DOT], phi_d_ddot, cp, cs, fuzzy)
+    u5 = pid_axis(np.int64(4), theta_d - meas[X_THETA], theta_d_dot - meas[X_THETA_DOT], theta_d_ddot, cp, cs, fuzzy)
+    e_psi, e_psi_dot = ref[REF_PSI] - meas[X_PSI], ref[REF_PSI_DOT] - meas[X_PSI_DOT]
+    u6 = pid_axis(np.int64(5), e_psi, e_psi_dot, ref[REF_PSI_DDOT], cp, cs, fuzzy)
     attitude_stage(u1, u4, u5, u6, cp, cs, out)
-    e1[0], e1[1], e1[2] = meas[0] - ref[0], meas[1] - ref[1], meas[2] - ref[2]
-    e1[3], e1[4], e1[5] = meas[3] - phd, meas[4] - thd, meas[5] - ref[9]
+    tracking_error_e1(meas, ref, phi_d, theta_d, e1)
     monitor_constraints(t, e1, cp, cs, out)
 
 

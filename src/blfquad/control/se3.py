@@ -29,6 +29,10 @@ from numba import njit
 from pydantic import Field
 
 from blfquad.control.common import (
+    ATT_PHI,
+    ATT_PHI_DOT,
+    ATT_THETA,
+    ATT_THETA_DOT,
     H_G,
     H_SIZE,
     H_VEH,
@@ -41,12 +45,28 @@ from blfquad.control.common import (
     init_common_state,
     monitor_constraints,
     quantize_channel,
+    tracking_error_e1,
 )
 from blfquad.control.spec import ControllerSpec
 from blfquad.layout import Layout
 from blfquad.plant.attitude import body_rates
 from blfquad.plant.params import P_JXX, P_JYY, P_JZZ, P_M
 from blfquad.scenarios.fields import PosFloat, PosVec3, Strict
+from blfquad.vectors import (
+    REF_AX,
+    REF_PSI,
+    REF_PSI_DOT,
+    REF_VX,
+    REF_X,
+    X_PHI,
+    X_PHI_DOT,
+    X_PSI,
+    X_PSI_DOT,
+    X_THETA,
+    X_THETA_DOT,
+    X_VX,
+    X_X,
+)
 
 # ---- parameters after the common header ----------------------------------------------------------------------------
 PARAMS = Layout(
@@ -102,14 +122,15 @@ def se3_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np
     jx, jy, jz = cp[H_VEH + P_JXX], cp[H_VEH + P_JYY], cp[H_VEH + P_JZZ]
     # 1. desired acceleration, quantized per channel
     for j in range(3):
-        a = -cp[E_KX + j] * (meas[j] - ref[j]) - cp[E_KV + j] * (meas[6 + j] - ref[3 + j]) + ref[6 + j]
+        ep, ev = meas[X_X + j] - ref[REF_X + j], meas[X_VX + j] - ref[REF_VX + j]
+        a = -cp[E_KX + j] * ep - cp[E_KV + j] * ev + ref[REF_AX + j]
         if j == 2:
             a += cp[H_G]
         out[OUT_URAW + j] = a
         out[OUT_UQ + j] = quantize_channel(j, a, cp, cs)
     fx, fy, fz = m * out[OUT_UQ], m * out[OUT_UQ + 1], m * out[OUT_UQ + 2]
     # 2. the attitude R (body to world) from eq. 1's ZYX angles, and the collective thrust
-    phi, theta, psi = meas[3], meas[4], meas[5]
+    phi, theta, psi = meas[X_PHI], meas[X_THETA], meas[X_PSI]
     cf, sf = np.cos(phi), np.sin(phi)
     ct, st = np.cos(theta), np.sin(theta)
     cp_, sp_ = np.cos(psi), np.sin(psi)
@@ -123,7 +144,7 @@ def se3_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np
         b3x, b3y, b3z = fx / nf, fy / nf, fz / nf
     else:
         b3x, b3y, b3z = 0.0, 0.0, 1.0
-    c1x, c1y = np.cos(ref[9]), np.sin(ref[9])
+    c1x, c1y = np.cos(ref[REF_PSI]), np.sin(ref[REF_PSI])
     b2x, b2y, b2z = -b3z * c1y, b3z * c1x, b3x * c1y - b3y * c1x  # b3 x c1 (c1 has no z component)
     n2 = np.sqrt(b2x * b2x + b2y * b2y + b2z * b2z)
     if n2 > 1e-12:
@@ -139,8 +160,8 @@ def se3_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np
     n20 = b3x * r00 + b3y * r10 + b3z * r20
     n21 = b3x * r01 + b3y * r11 + b3z * r21
     erx, ery, erz = 0.5 * (n21 - n12), 0.5 * (n02 - n20), 0.5 * (n10 - n01)
-    p, q, r = body_rates(phi, theta, meas[9], meas[10], meas[11])
-    ewx, ewy, ewz = p, q, r - ref[10]
+    p, q, r = body_rates(phi, theta, meas[X_PHI_DOT], meas[X_THETA_DOT], meas[X_PSI_DOT])
+    ewx, ewy, ewz = p, q, r - ref[REF_PSI_DOT]
     # 5. angular acceleration commands, quantized, and the moment with the gyroscopic compensation
     alpha = (
         -cp[E_KR] * erx - cp[E_KW] * ewx,
@@ -157,10 +178,10 @@ def se3_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np
     finish(thrust / m, mx / jx, my / jy, mz / jz, cp, cs, out)
     phi_d = np.arctan2(b2z, b3z)  # ZYX roll and pitch of R_d: atan2(R_d[2, 1], R_d[2, 2]), asin(-R_d[2, 0])
     theta_d = np.arcsin(min(max(-b1z, -1.0), 1.0))
-    out[OUT_ATT], out[OUT_ATT + 1], out[OUT_ATT + 2], out[OUT_ATT + 3] = phi_d, theta_d, 0.0, 0.0
+    out[OUT_ATT + ATT_PHI], out[OUT_ATT + ATT_THETA] = phi_d, theta_d
+    out[OUT_ATT + ATT_PHI_DOT], out[OUT_ATT + ATT_THETA_DOT] = 0.0, 0.0
     e1 = out[OUT_Z1 : OUT_Z1 + 6]
-    e1[0], e1[1], e1[2] = meas[0] - ref[0], meas[1] - ref[1], meas[2] - ref[2]
-    e1[3], e1[4], e1[5] = phi - phi_d, theta - theta_d, psi - ref[9]
+    tracking_error_e1(meas, ref, phi_d, theta_d, e1)
     monitor_constraints(t, e1, cp, cs, out)
 
 

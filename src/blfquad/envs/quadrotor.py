@@ -250,7 +250,7 @@ class QuadrotorEnv(gymnasium.Env):
         for i in range(6):
             phi, _, _ = boundary_eval(0.0, bp, cs[cm.S_BND1 + i * BS_SIZE : cm.S_BND1 + (i + 1) * BS_SIZE])
             out[cm.OUT_Z1 + i] = e[i]
-            out[cm.OUT_PHI1 + i] = cp[cm.H_BSCALE + i] * phi
+            out[cm.OUT_PHI1 + i] = cp[cm.H_BSCALE1 + i] * phi
         return self._constraints(out)
 
 

@@ -14,8 +14,21 @@ import numpy as np
 from blfquad.compiled import hot
 from blfquad.plant.params import P_A1, P_G
 from blfquad.scenarios.disturbance import disturbance
-
-N_STATE = 12
+from blfquad.vectors import (
+    N_STATE,
+    X_PHI,
+    X_PHI_DOT,
+    X_PSI,
+    X_PSI_DOT,
+    X_THETA,
+    X_THETA_DOT,
+    X_VX,
+    X_VY,
+    X_VZ,
+    X_X,
+    X_Y,
+    X_Z,
+)
 
 
 @hot()
@@ -42,25 +55,25 @@ def derivative_d(
     out: np.ndarray,
 ) -> None:
     """Right-hand side of eq. 1 for given disturbance values d_1..d_6."""
-    phi, theta, psi = s[3], s[4], s[5]
-    vx, vy, vz = s[6], s[7], s[8]
-    dphi, dtheta, dpsi = s[9], s[10], s[11]
+    phi, theta, psi = s[X_PHI], s[X_THETA], s[X_PSI]
+    vx, vy, vz = s[X_VX], s[X_VY], s[X_VZ]
+    dphi, dtheta, dpsi = s[X_PHI_DOT], s[X_THETA_DOT], s[X_PSI_DOT]
     cphi, sphi = np.cos(phi), np.sin(phi)
     cth, sth = np.cos(theta), np.sin(theta)
     cpsi, spsi = np.cos(psi), np.sin(psi)
     u1 = u[0]
-    out[0] = vx
-    out[1] = vy
-    out[2] = vz
-    out[3] = dphi
-    out[4] = dtheta
-    out[5] = dpsi
-    out[6] = (cphi * sth * cpsi + sphi * spsi) * u1 - p[P_A1 + 0] * vx + d0
-    out[7] = (cphi * sth * spsi - sphi * cpsi) * u1 - p[P_A1 + 1] * vy + d1
-    out[8] = (cphi * cth) * u1 - p[P_G] - p[P_A1 + 2] * vz + d2
-    out[9] = p[P_A1 + 3] * dtheta * dpsi + p[P_A1 + 4] * dtheta * omega - p[P_A1 + 5] * dphi + d3 + u[1]
-    out[10] = p[P_A1 + 6] * dphi * dpsi + p[P_A1 + 7] * dphi * omega - p[P_A1 + 8] * dtheta + d4 + u[2]
-    out[11] = p[P_A1 + 9] * dphi * dtheta - p[P_A1 + 10] * dpsi + d5 + u[3]
+    out[X_X] = vx
+    out[X_Y] = vy
+    out[X_Z] = vz
+    out[X_PHI] = dphi
+    out[X_THETA] = dtheta
+    out[X_PSI] = dpsi
+    out[X_VX] = (cphi * sth * cpsi + sphi * spsi) * u1 - p[P_A1 + 0] * vx + d0
+    out[X_VY] = (cphi * sth * spsi - sphi * cpsi) * u1 - p[P_A1 + 1] * vy + d1
+    out[X_VZ] = (cphi * cth) * u1 - p[P_G] - p[P_A1 + 2] * vz + d2
+    out[X_PHI_DOT] = p[P_A1 + 3] * dtheta * dpsi + p[P_A1 + 4] * dtheta * omega - p[P_A1 + 5] * dphi + d3 + u[1]
+    out[X_THETA_DOT] = p[P_A1 + 6] * dphi * dpsi + p[P_A1 + 7] * dphi * omega - p[P_A1 + 8] * dtheta + d4 + u[2]
+    out[X_PSI_DOT] = p[P_A1 + 9] * dphi * dtheta - p[P_A1 + 10] * dpsi + d5 + u[3]
 
 
 @hot(forceinline=True)

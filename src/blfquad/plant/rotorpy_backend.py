@@ -52,6 +52,27 @@ from blfquad.plant.dynamics import N_STATE
 from blfquad.plant.params import Vehicle
 from blfquad.scenarios.disturbance import D_COUNT, disturbance
 from blfquad.scenarios.schema import ASSUMED_KEYS, Config, NominalConfig, VehicleConfig, WindConfig
+from blfquad.vectors import (
+    REF_AX,
+    REF_AZ,
+    REF_PSI,
+    REF_PSI_DDOT,
+    REF_PSI_DOT,
+    REF_VX,
+    REF_VZ,
+    REF_X,
+    REF_Z,
+    X_PHI,
+    X_PHI_DOT,
+    X_PSI,
+    X_PSI_DOT,
+    X_THETA,
+    X_THETA_DOT,
+    X_VX,
+    X_VZ,
+    X_X,
+    X_Z,
+)
 
 VEHICLES = ("qdrone", "hummingbird", "crazyflie")
 GRAVITY = 9.81  # RotorPy's
@@ -295,11 +316,11 @@ def make_wind(wc: WindConfig, dt: float) -> Any:
 
 def rotorpy_state(x: np.ndarray, speeds: np.ndarray) -> dict:
     """RotorPy's state dict for eq. 1's 12-vector x and rotor speeds."""
-    q = euler_to_quat(x[3], x[4], x[5])
-    w = body_rates(x[3], x[4], x[9], x[10], x[11])
+    q = euler_to_quat(x[X_PHI], x[X_THETA], x[X_PSI])
+    w = body_rates(x[X_PHI], x[X_THETA], x[X_PHI_DOT], x[X_THETA_DOT], x[X_PSI_DOT])
     return {
-        "x": np.array(x[0:3], dtype=float),
-        "v": np.array(x[6:9], dtype=float),
+        "x": np.array(x[X_X : X_Z + 1], dtype=float),
+        "v": np.array(x[X_VX : X_VZ + 1], dtype=float),
         "q": np.array(q),
         "w": np.array(w),
         "wind": np.zeros(3),
@@ -313,10 +334,10 @@ def blf_state(state: dict, psi_prev: float, x: np.ndarray) -> None:
     phi, theta, psi = quat_to_euler(q[0], q[1], q[2], q[3])
     psi = psi_prev + (psi - psi_prev + np.pi) % (2.0 * np.pi) - np.pi
     w = state["w"]
-    x[0:3] = state["x"]
-    x[3], x[4], x[5] = phi, theta, psi
-    x[6:9] = state["v"]
-    x[9], x[10], x[11] = euler_rates(phi, theta, w[0], w[1], w[2])
+    x[X_X : X_Z + 1] = state["x"]
+    x[X_PHI], x[X_THETA], x[X_PSI] = phi, theta, psi
+    x[X_VX : X_VZ + 1] = state["v"]
+    x[X_PHI_DOT], x[X_THETA_DOT], x[X_PSI_DOT] = euler_rates(phi, theta, w[0], w[1], w[2])
 
 
 def _rotorpy_version() -> str:
@@ -417,7 +438,7 @@ class RotorPyPlant:
         self.plant.t0 = t
         try:
             self.state = self.plant.step(state, {CONTROL_ABSTRACTION: speeds}, self.h)
-            blf_state(self.state, self.x[5], self.x)
+            blf_state(self.state, self.x[X_PSI], self.x)
         except (ValueError, FloatingPointError, OverflowError):
             self.x[:] = np.nan
 
@@ -431,14 +452,14 @@ class RotorPyPlant:
 def flat_output(ref: np.ndarray) -> dict:
     """RotorPy's ``flat_output`` dict for blfquad's 12-vector reference (no jerk or snap: zeros)."""
     return {
-        "x": ref[0:3].copy(),
-        "x_dot": ref[3:6].copy(),
-        "x_ddot": ref[6:9].copy(),
+        "x": ref[REF_X : REF_Z + 1].copy(),
+        "x_dot": ref[REF_VX : REF_VZ + 1].copy(),
+        "x_ddot": ref[REF_AX : REF_AZ + 1].copy(),
         "x_dddot": np.zeros(3),
         "x_ddddot": np.zeros(3),
-        "yaw": float(ref[9]),
-        "yaw_dot": float(ref[10]),
-        "yaw_ddot": float(ref[11]),
+        "yaw": float(ref[REF_PSI]),
+        "yaw_dot": float(ref[REF_PSI_DOT]),
+        "yaw_ddot": float(ref[REF_PSI_DDOT]),
     }
 
 

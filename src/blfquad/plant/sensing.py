@@ -24,6 +24,7 @@ import numpy as np
 
 from blfquad.compiled import hot
 from blfquad.layout import Layout
+from blfquad.vectors import N_STATE, X_PHI, X_PHI_DOT, X_VX, X_X
 
 KIND_IDEAL = 0.0
 KIND_MOCAP = 1.0
@@ -32,14 +33,14 @@ PARAMS = Layout(
     "SP_",
     0,
     [
-        ("KIND", 1, ""),
-        ("PERIOD", 1, "position sample period [s]"),
-        ("POS_NOISE", 1, ""),
-        ("LATENCY", 1, "latency in control steps (whole number)"),
-        ("VEL_CUTOFF", 1, "Hz"),
-        ("ATT_NOISE", 1, ""),
-        ("RATE_NOISE", 1, ""),
-        ("SEED", 1, ""),
+        ("KIND", 1, "KIND_IDEAL (0) or KIND_MOCAP (1) [1]"),
+        ("PERIOD", 1, "position sample period [s] (1 / sensor.position_rate_hz)"),
+        ("POS_NOISE", 1, "position noise std [m] (sensor.position_noise_m)"),
+        ("LATENCY", 1, "position latency [control steps] (a whole number)"),
+        ("VEL_CUTOFF", 1, "velocity low-pass cutoff [Hz]"),
+        ("ATT_NOISE", 1, "attitude noise std [rad]"),
+        ("RATE_NOISE", 1, "Euler-rate noise std [rad/s]"),
+        ("SEED", 1, "the run's seed of numba's generator [1]"),
     ],
     size="SP_SIZE",
 )
@@ -48,14 +49,22 @@ PARAMS = Layout(
 ) = PARAMS.offsets()
 PARAMS.check(globals())
 
-# auxiliary state: rotor forces, then the sensor state
-AUX_F = 0  # 4 rotor forces [N]
-AUX_NEXT_T = 4  # time of the next position sample
-AUX_PREV_T = 5  # time of the previous position sample (-1: none yet)
-AUX_POS = 6  # 3 held position measurement
-AUX_VEL = 9  # 3 filtered velocity estimate
-AUX_RING = 12  # 3 * (latency + 1) true positions, by control step
-AUX_BASE = AUX_RING
+# auxiliary state: rotor forces, then the sensor state; from AUX_RING on, 3 * (latency + 1) true positions [m]
+# by control step (a ring of aux_size's length)
+AUX = Layout(
+    "AUX_",
+    0,
+    [
+        ("F", 4, "4 rotor forces as delivered [N]"),
+        ("NEXT_T", 1, "time of the next position sample [s]"),
+        ("PREV_T", 1, "time of the previous position sample [s] (-1: none yet)"),
+        ("POS", 3, "the held position measurement [m]"),
+        ("VEL", 3, "the filtered velocity estimate [m/s]"),
+    ],
+    size="AUX_RING",
+)
+(AUX_F, AUX_NEXT_T, AUX_PREV_T, AUX_POS, AUX_VEL, AUX_RING) = AUX.offsets()
+AUX.check(globals())
 
 
 def aux_size(latency_steps: int) -> int:
@@ -72,20 +81,21 @@ def seed_sensor(sp: np.ndarray) -> None:
 
 @hot(forceinline=True)
 def measure(k: int, t: float, h: float, x: np.ndarray, meas: np.ndarray, sp: np.ndarray, aux: np.ndarray) -> None:
-    """The measurement at control sample k (time t, control step h) of the true state x into meas[12]."""
+    """The measurement at control sample k (time t, control step h) of the true state x into meas (both laid
+    out as blfquad/vectors.py ``STATE``)."""
     if sp[SP_KIND] != KIND_MOCAP:
-        for j in range(12):
+        for j in range(N_STATE):
             meas[j] = x[j]
         return
     lat = int(sp[SP_LATENCY])
     n_ring = lat + 1
     slot = k % n_ring
     for j in range(3):
-        aux[AUX_RING + 3 * slot + j] = x[j]
+        aux[AUX_RING + 3 * slot + j] = x[X_X + j]
     if k == 0:
         for j in range(3):
-            aux[AUX_POS + j] = x[j]
-            aux[AUX_VEL + j] = x[6 + j]
+            aux[AUX_POS + j] = x[X_X + j]
+            aux[AUX_VEL + j] = x[X_VX + j]
         aux[AUX_NEXT_T] = 0.0
         aux[AUX_PREV_T] = -1.0
     if t >= aux[AUX_NEXT_T] - 1e-12:
@@ -104,7 +114,7 @@ def measure(k: int, t: float, h: float, x: np.ndarray, meas: np.ndarray, sp: np.
         aux[AUX_PREV_T] = t
         aux[AUX_NEXT_T] += sp[SP_PERIOD]
     for j in range(3):
-        meas[j] = aux[AUX_POS + j]
-        meas[6 + j] = aux[AUX_VEL + j]
-        meas[3 + j] = x[3 + j] + sp[SP_ATT_NOISE] * np.random.standard_normal()
-        meas[9 + j] = x[9 + j] + sp[SP_RATE_NOISE] * np.random.standard_normal()
+        meas[X_X + j] = aux[AUX_POS + j]
+        meas[X_VX + j] = aux[AUX_VEL + j]
+        meas[X_PHI + j] = x[X_PHI + j] + sp[SP_ATT_NOISE] * np.random.standard_normal()
+        meas[X_PHI_DOT + j] = x[X_PHI_DOT + j] + sp[SP_RATE_NOISE] * np.random.standard_normal()

@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 from blfquad.compiled import hot
+from blfquad.vectors import REF_SIZE
 
 KINDS = {"hover": 0, "paper-helix": 1, "circle": 2, "figure-eight": 3, "waypoints": 4, "callable": 5}
 
@@ -44,7 +45,6 @@ RF_COUNT = 8  # waypoints and callable: the number of points or samples
 RF_STEP = 9  # callable: the sample spacing h [s]
 RF_DATA = 10  # waypoints: RF_COUNT x 5 values; callable: RF_COUNT x 12 values
 
-REF_SIZE = 12
 WP_SIZE = 5
 MAX_TABLE_SAMPLES = 5_000_000  # a callable's table: 12 floats a sample (480 MB at most)
 

@@ -8,7 +8,7 @@ import numpy as np
 
 from blfquad.control import common as cm
 from blfquad.control.boundary import BP_SIZE, boundary_params
-from blfquad.control.command_filter import filter_params
+from blfquad.control.command_filter import FP_SIZE, filter_params
 from blfquad.control.quantizer import QT_SIZE, quantizer_table
 from blfquad.plant import sensing as sn
 from blfquad.plant.params import P_FAULT_EFF, P_FAULT_ROTOR, P_FAULT_T, P_SENS, P_SIZE, Vehicle
@@ -63,7 +63,7 @@ def pack_header(cfg: Config, att_ref_wn: float, att_ref_damping: float) -> np.nd
     h[cm.H_U1MAX] = 4.0 * nominal.rotor_thrust_max / nominal.mass
     h[cm.H_U1MIN] = 4.0 * nominal.rotor_thrust_min / nominal.mass
     h[cm.H_G] = nominal.gravity
-    h[cm.H_ATTF : cm.H_ATTF + 8] = filter_params(att_ref_wn, att_ref_damping, cfg.control_dt_s)
+    h[cm.H_ATTF : cm.H_ATTF + FP_SIZE] = filter_params(att_ref_wn, att_ref_damping, cfg.control_dt_s)
     h[cm.H_VEH : cm.H_VEH + P_SIZE] = nominal.pack()
     b, b2 = cfg.boundary, cfg.boundary2
     h[cm.H_BND1 : cm.H_BND1 + BP_SIZE] = boundary_params(
@@ -96,8 +96,8 @@ def pack_header(cfg: Config, att_ref_wn: float, att_ref_damping: float) -> np.nd
         alpha=b.alpha,
         exp_final=b2.mue,
     )
-    h[cm.H_BSCALE : cm.H_BSCALE + 6] = b.scale
-    h[cm.H_BSCALE + 6 : cm.H_BSCALE + 12] = b2.scale
+    h[cm.H_BSCALE1 : cm.H_BSCALE1 + 6] = b.scale
+    h[cm.H_BSCALE2 : cm.H_BSCALE2 + 6] = b2.scale
     cm.pack_link_header(h, cfg)  # the link's trigger, the metric window (issue 15)
     return h
 

@@ -60,6 +60,8 @@ from numba.core import event
 from blfquad.compiled import counts_references, hot
 from blfquad.control import registry
 from blfquad.control.common import (
+    ATT_PHI,
+    ATT_THETA,
     H_FROM_K,
     H_QON,
     H_QPLACE,
@@ -74,13 +76,14 @@ from blfquad.control.common import (
     OUT_Z2,
     S_HIST,
     S_TX,
+    tracking_error_e1,
 )
 from blfquad.layout import Layout
-from blfquad.plant.dynamics import N_STATE
 from blfquad.plant.native import advance_plant
 from blfquad.plant.params import P_FMAX, P_FMIN, P_SENS
 from blfquad.plant.sensing import SP_SIZE, measure, seed_sensor
-from blfquad.scenarios.reference import REF_SIZE, reference
+from blfquad.scenarios.reference import reference
+from blfquad.vectors import N_STATE, REF_SIZE, X_PHI, X_THETA, X_VX, X_X, X_Y, X_Z
 
 CONTROLLER_IDS = registry.IDS  # name -> id (the registration order), live: a registered controller appears
 CONTROLLER_NAMES = registry.NAMES  # id -> name
@@ -181,14 +184,9 @@ def controller_step(
 
 @hot(inline="always")
 def tracking_errors(x: np.ndarray, ref: np.ndarray, out: np.ndarray, e: np.ndarray) -> None:
-    """e_{i,1} for the six channels: position and yaw against the reference, roll and pitch against the
-    attitude references the controller extracted (eqs. 49-50), as in Figures 8-9."""
-    e[0] = x[0] - ref[0]
-    e[1] = x[1] - ref[1]
-    e[2] = x[2] - ref[2]
-    e[3] = x[3] - out[OUT_ATT]
-    e[4] = x[4] - out[OUT_ATT + 1]
-    e[5] = x[5] - ref[9]
+    """e_{i,1} for the six channels (control/common.py :func:`tracking_error_e1`): roll and pitch against the
+    attitude references the controller extracted (eqs. 49-50, ``out[OUT_ATT:]``), as in Figures 8-9."""
+    tracking_error_e1(x, ref, out[OUT_ATT + ATT_PHI], out[OUT_ATT + ATT_THETA], e)
 
 
 @hot(inline="always")
@@ -254,7 +252,7 @@ def record_sample(
             res[R_SSE + i] += e[i] * e[i]
         # the compensated errors z the controller sees, then the raw errors of the true state (a compensation
         # signal q can keep z = e - q inside Phi while e leaves it: the constraints are on the states)
-        e2_raw = x[6 + i] - out[OUT_XI + i]
+        e2_raw = x[X_VX + i] - out[OUT_XI + i]  # x_{i,2}: the rates follow the channels' order
         for z, phi, raw in (
             (out[OUT_Z1 + i], out[OUT_PHI1 + i], False),
             (out[OUT_Z2 + i], out[OUT_PHI2 + i], False),
@@ -308,9 +306,9 @@ def check_divergence(k: int, x: np.ndarray, box: float, res: np.ndarray) -> bool
         if not np.isfinite(x[j]):
             why = WHY_NONFINITE
     half_pi = 0.5 * np.pi
-    if why == WHY_NONE and (abs(x[3]) >= half_pi or abs(x[4]) >= half_pi):
+    if why == WHY_NONE and (abs(x[X_PHI]) >= half_pi or abs(x[X_THETA]) >= half_pi):
         why = WHY_TILT
-    if why == WHY_NONE and (abs(x[0]) > box or abs(x[1]) > box or abs(x[2]) > box):
+    if why == WHY_NONE and (abs(x[X_X]) > box or abs(x[X_Y]) > box or abs(x[X_Z]) > box):
         why = WHY_BOX
     if why != WHY_NONE:
         res[R_STATUS] = STATUS_DIVERGED

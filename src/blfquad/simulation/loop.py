@@ -148,13 +148,10 @@ def python_law(update: Callable, cp: np.ndarray, cs: np.ndarray) -> ControlLaw:
             raise ControllerFailure(t, exc) from exc
         u, phi_d, theta_d = parse_command(ret)
         out[:] = 0.0
-        out[cm.OUT_ATT] = phi_d if phi_d is not None else 0.0
-        out[cm.OUT_ATT + 1] = theta_d if theta_d is not None else 0.0
+        phi_d = out[cm.OUT_ATT + cm.ATT_PHI] = phi_d if phi_d is not None else 0.0
+        theta_d = out[cm.OUT_ATT + cm.ATT_THETA] = theta_d if theta_d is not None else 0.0
         cm.finish(u[0], u[1], u[2], u[3], cp, cs, out)
-        e1[0], e1[1], e1[2] = meas[0] - ref[0], meas[1] - ref[1], meas[2] - ref[2]
-        e1[3] = meas[3] - phi_d if phi_d is not None else meas[3]
-        e1[4] = meas[4] - theta_d if theta_d is not None else meas[4]
-        e1[5] = meas[5] - ref[9]
+        cm.tracking_error_e1(meas, ref, phi_d, theta_d, e1)  # none reported: against 0 (x - 0.0 is x)
         cm.monitor_constraints(t, e1, cp, cs, out)
 
     return law

@@ -54,9 +54,8 @@ def simulate_rotorpy_controller(
         if "cmd_q" in cmd:
             qd = np.asarray(cmd["cmd_q"], dtype=float)
             phi_d, theta_d, _ = quat_to_euler(qd[0], qd[1], qd[2], qd[3])
-            out[cm.OUT_ATT], out[cm.OUT_ATT + 1] = phi_d, theta_d
-        e1[:3] = (meas[0] - ref[0], meas[1] - ref[1], meas[2] - ref[2])
-        e1[3:] = (meas[3] - out[cm.OUT_ATT], meas[4] - out[cm.OUT_ATT + 1], meas[5] - ref[9])
+            out[cm.OUT_ATT + cm.ATT_PHI], out[cm.OUT_ATT + cm.ATT_THETA] = phi_d, theta_d
+        cm.tracking_error_e1(meas, ref, out[cm.OUT_ATT + cm.ATT_PHI], out[cm.OUT_ATT + cm.ATT_THETA], e1)
         cm.monitor_constraints(t, e1, p.cp, p.cs, out)
         return speeds
 
