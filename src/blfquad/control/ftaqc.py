@@ -24,6 +24,7 @@ RBF term and the gravity feed-forward off; the boundary kind and the quantizer a
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Annotated, Literal
 
 import numpy as np
@@ -134,15 +135,13 @@ PARAMS = Layout(
         ("RSTEP", 1, "lattice step of the RBF centres (0: none), control/rbf.py rbf_basis_2d"),
         ("RMULT", MAX_NODES, "MAX_NODES lattice multiples"),
         ("RCONST", MAX_NODES, "MAX_NODES x exp(-A_j^2/B^2)"),
-        ("WRATE", 6, "6 x rate-loop bandwidth omega_i of ftaqc-lag's delta_i rule (0: eq. 37's delta_i)"),
-        ("DMAX", 6, "6 caps of that delta_i (the residual of eq. 41)"),
         ("RMMAX", 1, "the largest |lattice multiple| (the powers rbf_fused makes)"),
     ],
     size="CP_SIZE",
 )
 (
     F_K1, F_K2, F_KD, F_DELTA, F_CHI, F_GAMMA, F_FP, F_KAPPA, F_NRBF, F_WIDTH, F_CENTRES, F_GRAV, F_COMP, F_RBF,
-    F_SIGN, F_EK1, F_EK2, F_EW, F_RSTEP, F_RMULT, F_RCONST, F_WRATE, F_DMAX, F_RMMAX, CP_SIZE
+    F_SIGN, F_EK1, F_EK2, F_EW, F_RSTEP, F_RMULT, F_RCONST, F_RMMAX, CP_SIZE
 ) = PARAMS.offsets()
 PARAMS.check(globals())
 
@@ -198,8 +197,6 @@ def pack_ftaqc(header: np.ndarray, g, cfg) -> np.ndarray:
     cp[F_RMMAX] = float(np.max(np.abs(mult))) if len(mult) else 0.0
     cent = np.asarray(g.rbf_centres, dtype=np.float64)
     cp[F_RCONST : F_RCONST + len(cent)] = np.exp(-cent * cent / (g.rbf_width * g.rbf_width))
-    cp[F_WRATE : F_WRATE + 6] = getattr(g, "rate_bandwidth", [0.0] * 6)  # ftaqc: eq. 37's constant delta_i
-    cp[F_DMAX : F_DMAX + 6] = getattr(g, "delta_max", [0.0] * 6)
     return cp
 
 
@@ -215,117 +212,111 @@ def smoothed_control(eta: float, delta_i: float, big_delta: float, kappa: float)
     return -eta * big_delta * big_delta / ((1.0 - kappa) * np.sqrt(ed * ed + delta_i * delta_i))
 
 
-@hot(inline="always")
-def sized_delta(big_delta: float, w: float, phi2: float, kappa: float, delta_max: float) -> float:
-    """ftaqc-lag's delta_i = min(Delta^2 / ((1 - kappa) w Phi_2^2), delta_max): eq. 37's slope at eta = 0 is then
-    du/dz_2 = w, a rate loop of bandwidth w [rad/s] whatever |Delta| (docs/actuator-lag.md); floored at 1e-12."""
-    d = big_delta * big_delta / ((1.0 - kappa) * w * phi2 * phi2)
-    return max(min(d, delta_max), 1e-12)
+@hot(forceinline=True)
+def first_barrier(
+    i: int, t: float, e1: float, z1: float, z1_margin: float, cp: np.ndarray, cs: np.ndarray
+) -> tuple[float, float]:
+    """Step 2: (Phi_{i,1}, Phi_{i,1}-dot) of the adjustable boundary (eqs. 7-8), scaled per channel. Eq. 8
+    decides on an adjustment on |z_{i,1}| + ``z1_margin`` (ftaqc: 0; a caller that tracks an offset reference
+    passes the offset, so that the boundary never shrinks below the error from the true reference)."""
+    sc1 = cp[H_BSCALE1 + i]
+    phi1, phi1d = boundary_step_at(t, (abs(z1) + z1_margin) / sc1, cp, H_BND1, cs, S_BND1 + i * BS_SIZE)
+    return phi1 * sc1, phi1d * sc1
 
 
 @hot(forceinline=True)
-def ftaqc_channel(
-    i: int,
-    t: float,
-    x1: float,
-    x2: float,
-    xd: float,
-    xd_dot: float,
-    f_known: float,
-    cp: np.ndarray,
-    cs: np.ndarray,
-    out: np.ndarray,
-    e_extra: float,
-) -> float:
-    """One channel of the scheme (steps 1-9 of the module docstring); returns u_i before quantization.
-
-    ``e_extra`` (ftaqc: 0) is added to |z_{i,1}| where eq. 8 decides on an adjustment of Phi_{i,1}: ftaqc-lag
-    passes the offset of its start-up governor, so that the boundary never shrinks below the true error. It has
-    no default: every caller passes it, so the channel compiles to one signature."""
-    k1, k2, kd = cp[F_K1 + i], cp[F_K2 + i], cp[F_KD + i]
-    comp = cp[F_COMP] != 0.0
-    q1 = cs[G_Q1 + i]
-    q2 = cs[G_Q2 + i]
-    # step 1-2: first error and its barrier (eqs. 18, 20, 7-8)
-    e1 = x1 - xd
-    z1 = e1 - q1
-    sc1 = cp[H_BSCALE1 + i]
-    phi1, phi1d = boundary_step_at(t, (abs(z1) + e_extra) / sc1, cp, H_BND1, cs, S_BND1 + i * BS_SIZE)
-    phi1 *= sc1
-    phi1d *= sc1
-    # step 3: virtual control (eq. 24)
-    alpha = -k1 * e1 + xd_dot + z1 * phi1d / phi1
-    # step 4: command filter (eq. 19)
-    o_fp = F_FP + i * FP_SIZE
-    o_fs = G_FS + i * FS_SIZE
-    xi, xi_dot = filter_output_at(alpha, cs, o_fs)
-    # step 5: second error and its barrier
-    e2 = x2 - xi
-    z2 = e2 - q2
+def second_barrier(i: int, t: float, z2: float, cp: np.ndarray, cs: np.ndarray) -> tuple[float, float]:
+    """Step 5's (Phi_{i,2}, Phi_{i,2}-dot), scaled per channel (shared by the channels while it never adjusts)."""
     sc2 = cp[H_BSCALE2 + i]
     phi2, phi2d = boundary_step_shared(t, abs(z2) / sc2, cp, H_BND2, cs, S_BND2 + i * BS_SIZE, S_BND2_MEMO)
-    phi2 *= sc2
-    phi2d *= sc2
+    return phi2 * sc2, phi2d * sc2
+
+
+@hot(forceinline=True)
+def rbf_estimate(i: int, e1: float, x2: float, eta: float, cp: np.ndarray, cs: np.ndarray) -> float:
+    """W_i^T phi(X_i), the RBF estimate of f_i + d_i (eqs. 14-15, 28) at X_i = (e_{i,1}, x_{i,2}), and the eq. 32
+    update of W_i (exact discrete solution) in one pass (the weights before the update); 0 with the term off."""
+    if cp[F_RBF] == 0.0:
+        return 0.0
+    n = int(cp[F_NRBF])
+    o_w = G_W + i * MAX_NODES
+    width, step, decay, gamma = cp[F_WIDTH], cp[F_RSTEP], cp[F_EW + i], cp[F_GAMMA + i]
+    return rbf_fused(
+        cp, cs, n, e1, x2, F_CENTRES, width, step, F_RMULT, F_RCONST, o_w, eta, decay, gamma, int(cp[F_RMMAX]), G_POW
+    )
+
+
+@hot(forceinline=True)
+def channel_law(
+    i: int, t: float, track: tuple[float, float, float, float, float], cp: np.ndarray, cs: np.ndarray,
+    out: np.ndarray, z1_margin: float,
+) -> tuple[float, float, float, float, float, float, float]:
+    """Steps 1-7 of the module docstring on channel i, ``track = (x_{i,1}, x_{i,2}, Xi_{i,d}, Xi_{i,d}-dot,
+    f_i^known)``: logs z, Phi and xi into ``out`` and adapts W_i (eq. 32). Returns (eta_i, Delta_i, Phi_{i,2},
+    alpha_{i,1}, xi_i, q_{i,1}, q_{i,2}) for eq. 37 and :func:`channel_update`. ``z1_margin``:
+    :func:`first_barrier`."""
+    x1, x2, xd, xd_dot, f_known = track
+    q1, q2 = cs[G_Q1 + i], cs[G_Q2 + i]
+    e1 = x1 - xd  # step 1 (eqs. 18, 20)
+    z1 = e1 - q1
+    phi1, phi1d = first_barrier(i, t, e1, z1, z1_margin, cp, cs)  # step 2
+    alpha = -cp[F_K1 + i] * e1 + xd_dot + z1 * phi1d / phi1  # step 3 (eq. 24)
+    xi, xi_dot = filter_output_at(alpha, cs, G_FS + i * FS_SIZE)  # step 4 (eq. 19)
+    e2 = x2 - xi  # step 5
+    z2 = e2 - q2
+    phi2, phi2d = second_barrier(i, t, z2, cp, cs)
     d1 = max(phi1 * phi1 - z1 * z1, BARRIER_EPS * phi1 * phi1)
     d2 = max(phi2 * phi2 - z2 * z2, BARRIER_EPS * phi2 * phi2)
-    # step 6: eta (eq. 38)
-    eta = z2 / d2
-    # RBF estimate of f_i + d_i (eqs. 14-15, 28), input X_i = (e_{i,1}, x_{i,2})
-    n = int(cp[F_NRBF])
-    west = 0.0
-    if cp[F_RBF] != 0.0:  # basis, output and the eq. 32 update in one pass (weights before the update)
-        west = rbf_fused(
-            cp,
-            cs,
-            n,
-            e1,
-            x2,
-            F_CENTRES,
-            cp[F_WIDTH],
-            cp[F_RSTEP],
-            F_RMULT,
-            F_RCONST,
-            G_W + i * MAX_NODES,
-            eta,
-            cp[F_EW + i],
-            cp[F_GAMMA + i],
-            int(cp[F_RMMAX]),
-            G_POW,
-        )
+    eta = z2 / d2  # step 6 (eq. 38)
+    west = rbf_estimate(i, e1, x2, eta, cp, cs)
     # step 7: intermediate law (eq. 31, corrected cross term)
+    k2, kd = cp[F_K2 + i], cp[F_KD + i]
     big_delta = k2 * e2 + cp[F_SIGN] * d2 * z1 / d1 + kd * eta + west + f_known - z2 * phi2d / phi2 - xi_dot
-    # step 8: smoothed actual control (eqs. 37-38); ftaqc-lag sizes delta_i from the loop gain it wants
-    delta_i = cp[F_DELTA + i]
-    w = cp[F_WRATE + i]
-    if w > 0.0:
-        delta_i = sized_delta(big_delta, w, phi2, cp[F_KAPPA], cp[F_DMAX + i])
-    u = smoothed_control(eta, delta_i, big_delta, cp[F_KAPPA])
-    # step 9: adaptation and compensation for the next sample
-    if comp:
-        a1 = cp[F_EK1 + i]
-        cs[G_Q1 + i] = a1 * q1 + (1.0 - a1) / k1 * (q2 + xi - alpha)
-        cs[G_Q2 + i] = cp[F_EK2 + i] * q2
-    filter_advance_at(alpha, cp, o_fp, cs, o_fs)
     out[OUT_Z1 + i] = z1
     out[OUT_Z2 + i] = z2
     out[OUT_XI + i] = xi
     out[OUT_PHI1 + i] = phi1
     out[OUT_PHI2 + i] = phi2
+    return eta, big_delta, phi2, alpha, xi, q1, q2
+
+
+@hot(forceinline=True)
+def channel_update(i: int, alpha: float, xi: float, q1: float, q2: float, cp: np.ndarray, cs: np.ndarray) -> None:
+    """Step 9 for the next sample: q_{i,1} by eq. 25 (exact for its linear part), q_{i,2} by eq. 33 as resolved
+    (with the compensation on), and the command filter advanced with alpha_{i,1} held (eq. 19)."""
+    if cp[F_COMP] != 0.0:
+        a1, k1 = cp[F_EK1 + i], cp[F_K1 + i]
+        cs[G_Q1 + i] = a1 * q1 + (1.0 - a1) / k1 * (q2 + xi - alpha)
+        cs[G_Q2 + i] = cp[F_EK2 + i] * q2
+    filter_advance_at(alpha, cp, F_FP + i * FP_SIZE, cs, G_FS + i * FS_SIZE)
+
+
+@hot(forceinline=True)
+def ftaqc_channel(
+    i: int, t: float, track: tuple[float, float, float, float, float], cp: np.ndarray, cs: np.ndarray,
+    out: np.ndarray,
+) -> float:
+    """One channel of the scheme (steps 1-9 of the module docstring, ``track`` as :func:`channel_law`'s);
+    returns u_i (eq. 37 with the constant delta_i of Table 2) before quantization."""
+    eta, big_delta, _, alpha, xi, q1, q2 = channel_law(i, t, track, cp, cs, out, 0.0)
+    u = smoothed_control(eta, cp[F_DELTA + i], big_delta, cp[F_KAPPA])  # step 8 (eqs. 37-38)
+    channel_update(i, alpha, xi, q1, q2, cp, cs)
     return u
 
 
 @hot()
 def ftaqc_step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """One control sample of ``ftaqc``: position channels, extraction, attitude channels, rotor commands."""
+    # the channel index as an int64, not a literal: numba would compile the channel once per literal value
     g_ff = -cp[H_G] if cp[F_GRAV] != 0.0 else 0.0
-    ux = ftaqc_channel(np.int64(0), t, meas[X_X], meas[X_VX], ref[REF_X], ref[REF_VX], 0.0, cp, cs, out, 0.0)
-    uy = ftaqc_channel(np.int64(1), t, meas[X_Y], meas[X_VY], ref[REF_Y], ref[REF_VY], 0.0, cp, cs, out, 0.0)
-    uz = ftaqc_channel(np.int64(2), t, meas[X_Z], meas[X_VZ], ref[REF_Z], ref[REF_VZ], g_ff, cp, cs, out, 0.0)
+    ux = ftaqc_channel(np.int64(0), t, (meas[X_X], meas[X_VX], ref[REF_X], ref[REF_VX], 0.0), cp, cs, out)
+    uy = ftaqc_channel(np.int64(1), t, (meas[X_Y], meas[X_VY], ref[REF_Y], ref[REF_VY], 0.0), cp, cs, out)
+    uz = ftaqc_channel(np.int64(2), t, (meas[X_Z], meas[X_VZ], ref[REF_Z], ref[REF_VZ], g_ff), cp, cs, out)
     u1, phi_d, theta_d, phi_d_dot, theta_d_dot, _, _ = position_stage(ux, uy, uz, ref[REF_PSI], cp, cs, out)
-    u4 = ftaqc_channel(np.int64(3), t, meas[X_PHI], meas[X_PHI_DOT], phi_d, phi_d_dot, 0.0, cp, cs, out, 0.0)
-    u5 = ftaqc_channel(np.int64(4), t, meas[X_THETA], meas[X_THETA_DOT], theta_d, theta_d_dot, 0.0, cp, cs, out, 0.0)
-    psi_d, psi_d_dot = ref[REF_PSI], ref[REF_PSI_DOT]
-    u6 = ftaqc_channel(np.int64(5), t, meas[X_PSI], meas[X_PSI_DOT], psi_d, psi_d_dot, 0.0, cp, cs, out, 0.0)
+    u4 = ftaqc_channel(np.int64(3), t, (meas[X_PHI], meas[X_PHI_DOT], phi_d, phi_d_dot, 0.0), cp, cs, out)
+    u5 = ftaqc_channel(np.int64(4), t, (meas[X_THETA], meas[X_THETA_DOT], theta_d, theta_d_dot, 0.0), cp, cs, out)
+    psi = (meas[X_PSI], meas[X_PSI_DOT], ref[REF_PSI], ref[REF_PSI_DOT], 0.0)
+    u6 = ftaqc_channel(np.int64(5), t, psi, cp, cs, out)
     attitude_stage(u1, u4, u5, u6, cp, cs, out)
 
 
@@ -340,20 +331,26 @@ _KNOWN = {
 
 
 def check_initial_barrier(cfg: object, gains: FtaqcGains, start: Start) -> None:
-    """The preflight of ``ftaqc`` (and ``ftaqc-lag``): the initial errors must be inside the initial barriers,
-    |z_{i,1}(0)| < Phi_{i,1}(0) and |z_{i,2}(0)| < Phi_{i,2}(0) (q(0) = 0, so z = e; the filter starts at
-    xi(0) = alpha(0), eq. 19), for the channels whose reference is known before the flight (x, y, z, psi).
-    Raises ConfigError naming the key: eqs. 22 and 29 are undefined outside."""
+    """The preflight of ``ftaqc``: :func:`check_start` with Table 2's k_{i,1}, the packed Phi_{i,2} and every
+    known channel's rate."""
+    check_start(start, gains.k1, np.ones(6), tuple(_KNOWN))
+
+
+def check_start(start: Start, k1: Sequence[float], phi2_factor: np.ndarray, rate_channels: Sequence[int]) -> None:
+    """The initial errors must be inside the initial barriers, |z_{i,1}(0)| < Phi_{i,1}(0) and |z_{i,2}(0)| <
+    Phi_{i,2}(0) (q(0) = 0, so z = e; the filter starts at xi(0) = alpha(0), eq. 19), for the channels whose
+    reference is known before the flight (x, y, z, psi); the rate errors on ``rate_channels`` only, against
+    Phi_{i,2}(0) times ``phi2_factor[i]``. Raises ConfigError naming the key: eqs. 22 and 29 are undefined
+    outside."""
     header, x0, ref = start.header, start.x0, start.ref0
     bp1 = header[H_BND1:H_BND2]
     bp2 = header[H_BND2:H_BSCALE1]
     phi1_0, phi1d_0, _ = boundary_eval(0.0, bp1, boundary_init(bp1))
     phi2_0, _, _ = boundary_eval(0.0, bp2, boundary_init(bp2))
-    widen = getattr(gains, "phi2_scale", [1.0] * 6)
     for i, (axis, ix, iv, ir, ird, unit) in _KNOWN.items():
         sc1 = header[H_BSCALE1 + i]
         phi1, phi1d = sc1 * phi1_0, sc1 * phi1d_0
-        phi2 = header[H_BSCALE2 + i] * widen[i] * phi2_0
+        phi2 = header[H_BSCALE2 + i] * phi2_factor[i] * phi2_0
         e1 = x0[ix] - ref[ir]
         key = "initial.euler" if axis == "psi" else "initial.position"
         if not abs(e1) < phi1:
@@ -361,9 +358,9 @@ def check_initial_barrier(cfg: object, gains: FtaqcGains, start: Start) -> None:
                 f"{key}: the initial {axis} error {e1:+.4g} {unit} must be inside the initial barrier "
                 f"Phi_{{{i + 1},1}}(0) = {phi1:.4g} {unit} (ftaqc; eq. 22 is undefined outside)"
             )
-        if getattr(gains, "governor_accel", 0.0) > 0.0 and i < 3:
-            continue  # ftaqc-lag's start-up governor starts the position channels' z at zero
-        alpha0 = -gains.k1[i] * e1 + ref[ird] + e1 * phi1d / phi1
+        if i not in rate_channels:
+            continue
+        alpha0 = -k1[i] * e1 + ref[ird] + e1 * phi1d / phi1
         z2 = x0[iv] - alpha0
         key = "initial.euler_rates" if axis == "psi" else "initial.velocity"
         if not abs(z2) < phi2:

@@ -3,7 +3,7 @@
 The paper's scheme (control/ftaqc.py) assumes that the rotors deliver the quantized input at once and that the
 state is measured without delay. Real rotors are a first-order lag of 12-72 ms and motion capture is late by
 10-30 ms; docs/actuator-lag.md shows why eq. 37's high effective gain then breaks the barrier, and derives each
-addition below. Everything of ``ftaqc`` is kept and reused (its channel function, boundaries, RBF, filters,
+addition below. Everything of ``ftaqc`` is kept and reused (its channel law, boundaries, RBF, filters,
 compensation, quantizer and eqs. 49-51); ``ftaqc-lag`` adds:
 
 1. **A third backstepping step on the actuator** (thrust U_1 and the attitude inputs u_4..u_6). The output v of
@@ -57,7 +57,7 @@ from blfquad.control.common import (
     init_common_state,
     position_stage,
 )
-from blfquad.control.spec import ControllerSpec
+from blfquad.control.spec import ControllerSpec, Start
 from blfquad.errors import ConfigError
 from blfquad.layout import Layout
 from blfquad.plant.params import P_B, P_FMAX, P_FMIN, P_JXX, P_JYY, P_JZZ, P_K, P_L, P_M
@@ -101,10 +101,12 @@ PARAMS = Layout(
         ("TMIN", 1, "its shortest duration [s]"),
         ("TMAX", 1, "its longest duration [s] (below T_c, so that Phi_{i,1} has not shrunk yet)"),
         ("FP", 4 * FP_SIZE, "4 actuator command filters (U_1, u_4, u_5, u_6), FP_SIZE each"),
+        ("WRATE", 6, "6 x rate-loop bandwidth omega_i of item 4's delta_i rule [rad/s] (0: eq. 37's delta_i)"),
+        ("DMAX", 6, "6 caps of that delta_i (the residual of eq. 41) [1]"),
     ],
     size="A_SIZE",
 )
-(A_TAUN, A_EA, A_K3, A_Q2C, A_SATM, A_ND, A_AG, A_TMIN, A_TMAX, A_FP, A_SIZE) = PARAMS.offsets()
+(A_TAUN, A_EA, A_K3, A_Q2C, A_SATM, A_ND, A_AG, A_TMIN, A_TMAX, A_FP, A_WRATE, A_DMAX, A_SIZE) = PARAMS.offsets()
 PARAMS.check(globals())
 
 # ---- state after ftaqc's -------------------------------------------------------------------------------------------
@@ -171,6 +173,8 @@ def pack_ftaqc_lag(header: np.ndarray, g, cfg) -> np.ndarray:
         cp[A_FP + k * FP_SIZE : A_FP + (k + 1) * FP_SIZE] = filter_params(
             g.actuator_filter_wn, g.actuator_filter_damping, h
         )
+    cp[A_WRATE : A_WRATE + 6] = g.rate_bandwidth
+    cp[A_DMAX : A_DMAX + 6] = g.delta_max
     return cp
 
 
@@ -188,6 +192,32 @@ def delay_steps(delay_s: float, h: float) -> int:
 def init_ftaqc_lag(cp: np.ndarray) -> np.ndarray:
     """Fresh state: ftaqc's, then the actuator models (set at the first sample) and an empty predictor ring."""
     return init_common_state(cp, BS_SIZE)
+
+
+@hot(inline="always")
+def sized_delta(big_delta: float, w: float, phi2: float, kappa: float, delta_max: float) -> float:
+    """Item 4: delta_i = min(Delta^2 / ((1 - kappa) w Phi_2^2), delta_max): eq. 37's slope at eta = 0 is then
+    du/dz_2 = w, a rate loop of bandwidth w [rad/s] whatever |Delta| (docs/actuator-lag.md); floored at 1e-12."""
+    d = big_delta * big_delta / ((1.0 - kappa) * w * phi2 * phi2)
+    return max(min(d, delta_max), 1e-12)
+
+
+@hot(forceinline=True)
+def lag_channel(
+    i: int, t: float, track: tuple[float, float, float, float, float], cp: np.ndarray, cs: np.ndarray,
+    out: np.ndarray, z1_margin: float,
+) -> float:
+    """ftaqc's channel (control/ftaqc.py :func:`~blfquad.control.ftaqc.channel_law`, ``z1_margin`` the offset of
+    the start-up governor, item 6) with eq. 37's delta_i sized by item 4 where ``rate_bandwidth`` is set;
+    returns v_i, the output of eq. 37 before the actuator step."""
+    eta, big_delta, phi2, alpha, xi, q1, q2 = ft.channel_law(i, t, track, cp, cs, out, z1_margin)
+    delta_i = cp[ft.F_DELTA + i]
+    w = cp[A_WRATE + i]
+    if w > 0.0:
+        delta_i = sized_delta(big_delta, w, phi2, cp[ft.F_KAPPA], cp[A_DMAX + i])
+    u = ft.smoothed_control(eta, delta_i, big_delta, cp[ft.F_KAPPA])
+    ft.channel_update(i, alpha, xi, q1, q2, cp, cs)
+    return u
 
 
 @hot(forceinline=True)
@@ -269,7 +299,7 @@ def update_actuator_model(cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> No
 
 @hot(forceinline=True)
 def compensate_q2(i: int, dq: float, cp: np.ndarray, cs: np.ndarray) -> None:
-    """Item 2: add the input (xi_3 - v) to q_{i,2}' = -k_2 q_2 + (xi_3 - v); ftaqc_channel has already applied
+    """Item 2: add the input (xi_3 - v) to q_{i,2}' = -k_2 q_2 + (xi_3 - v); ftaqc's channel_update has already applied
     the decay exp(-k_2 h), so the exact ZOH update adds (1 - exp(-k_2 h)) / k_2 times the input."""
     if cp[A_Q2C] != 0.0 and cp[ft.F_COMP] != 0.0:
         cs[ft.G_Q2 + i] += (1.0 - cp[ft.F_EK2 + i]) / cp[ft.F_K2 + i] * dq
@@ -334,7 +364,7 @@ def body_z(meas: np.ndarray) -> tuple[float, float, float]:
 def ftaqc_lag_step(
     t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray
 ) -> None:
-    """One control sample of ``ftaqc-lag`` (items 1-5 of the module docstring around ftaqc's channels)."""
+    """One control sample of ``ftaqc-lag`` (items 1-6 of the module docstring around ftaqc's channel law)."""
     if cs[B_INIT] == 0.0:  # the thrust model starts at hover, as the plant does
         cs[B_A] = cp[H_G]
         cs[B_INIT] = 1.0
@@ -349,16 +379,16 @@ def ftaqc_lag_step(
         oz, ozd = governor_offset(2, t, cp, cs)
     px, py, pz = cs[B_PM_POS], cs[B_PM_POS + 1], cs[B_PM_POS + 2]  # the predicted position and velocity
     vx, vy, vz = cs[B_PM_VEL], cs[B_PM_VEL + 1], cs[B_PM_VEL + 2]
-    ux = ft.ftaqc_channel(np.int64(0), t, px, vx, ref[REF_X] + ox, ref[REF_VX] + oxd, 0.0, cp, cs, out, abs(ox))
-    uy = ft.ftaqc_channel(np.int64(1), t, py, vy, ref[REF_Y] + oy, ref[REF_VY] + oyd, 0.0, cp, cs, out, abs(oy))
-    uz = ft.ftaqc_channel(np.int64(2), t, pz, vz, ref[REF_Z] + oz, ref[REF_VZ] + ozd, g_ff, cp, cs, out, abs(oz))
+    ux = lag_channel(np.int64(0), t, (px, vx, ref[REF_X] + ox, ref[REF_VX] + oxd, 0.0), cp, cs, out, abs(ox))
+    uy = lag_channel(np.int64(1), t, (py, vy, ref[REF_Y] + oy, ref[REF_VY] + oyd, 0.0), cp, cs, out, abs(oy))
+    uz = lag_channel(np.int64(2), t, (pz, vz, ref[REF_Z] + oz, ref[REF_VZ] + ozd, g_ff), cp, cs, out, abs(oz))
     v1, phi_d, theta_d, phi_d_dot, theta_d_dot, _, _ = position_stage(ux, uy, uz, ref[REF_PSI], cp, cs, out)
-    v4 = ft.ftaqc_channel(np.int64(3), t, meas[X_PHI], meas[X_PHI_DOT], phi_d, phi_d_dot, 0.0, cp, cs, out, 0.0)
-    v5 = ft.ftaqc_channel(
-        np.int64(4), t, meas[X_THETA], meas[X_THETA_DOT], theta_d, theta_d_dot, 0.0, cp, cs, out, 0.0
-    )
-    psi_d, psi_d_dot = ref[REF_PSI], ref[REF_PSI_DOT]
-    v6 = ft.ftaqc_channel(np.int64(5), t, meas[X_PSI], meas[X_PSI_DOT], psi_d, psi_d_dot, 0.0, cp, cs, out, 0.0)
+    roll = (meas[X_PHI], meas[X_PHI_DOT], phi_d, phi_d_dot, 0.0)
+    pitch = (meas[X_THETA], meas[X_THETA_DOT], theta_d, theta_d_dot, 0.0)
+    yaw = (meas[X_PSI], meas[X_PSI_DOT], ref[REF_PSI], ref[REF_PSI_DOT], 0.0)
+    v4 = lag_channel(np.int64(3), t, roll, cp, cs, out, 0.0)
+    v5 = lag_channel(np.int64(4), t, pitch, cp, cs, out, 0.0)
+    v6 = lag_channel(np.int64(5), t, yaw, cp, cs, out, 0.0)
     u1, d1 = actuator_lead(0, v1, cp, cs)
     u1 = min(max(u1, cp[H_U1MIN]), cp[H_U1MAX])
     u4, d4 = actuator_lead(1, v4, cp, cs)
@@ -376,6 +406,14 @@ def ftaqc_lag_step(
     update_actuator_model(cp, cs, out)
 
 
+def check_initial_barrier(cfg: object, gains: FtaqcLagGains, start: Start) -> None:
+    """The preflight of ``ftaqc-lag``: ftaqc's (control/ftaqc.py :func:`~blfquad.control.ftaqc.check_start`)
+    with Phi_{i,2} widened by ``phi2_scale`` (item 5); with the start-up governor (item 6) the position
+    channels' z starts at zero, so only the yaw rate is checked."""
+    rates = (5,) if gains.governor_accel > 0.0 else (0, 1, 2, 5)
+    ft.check_start(start, gains.k1, np.asarray(gains.phi2_scale, dtype=np.float64), rates)
+
+
 SPEC = ControllerSpec(
     name="ftaqc-lag",
     summary="ftaqc with the rotor lag and the sensing delay in the design: an actuator step, a predictor "
@@ -384,7 +422,7 @@ SPEC = ControllerSpec(
     pack=pack_ftaqc_lag,
     init=init_ftaqc_lag,
     step=ftaqc_lag_step,
-    preflight=ft.check_initial_barrier,
+    preflight=check_initial_barrier,
     colour="tab:purple",
     barrier=True,
     compile_s=22,
