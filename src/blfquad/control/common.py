@@ -65,29 +65,25 @@ HEADER = Layout(
 ) = HEADER.offsets()
 HEADER.check(globals())
 
-HIST_HALF = 255  # signed codes beyond +-HIST_HALF share the end bins (|u| > u_min rho^-127: 6.6e5 u_min)
-HIST_BINS = 2 * HIST_HALF + 1
-
 # ---- state header: every controller's cs starts with it ------------------------------------------------------------
 STATE_HEADER = Layout(
     "S_",
     0,
     [
-        ("TRANS", 1, "transmissions (changes of any quantized value)"),
         ("Q", 6 * QS_SIZE, "6 quantizer states"),
         ("ATTF_PHI", FS_SIZE, "the attitude reference filter of phi_d (FS_SIZE)"),
         ("ATTF_THETA", FS_SIZE, "that of theta_d"),
         ("BND1", 6 * BS_SIZE, "6 boundary states for Phi_{i,1}"),
         ("BND2", 6 * BS_SIZE, "6 boundary states for Phi_{i,2}"),
         ("BND2_MEMO", MEMO_SIZE, "Phi_{i,2} shared by the channels while it never adjusts (boundary_step_shared)"),
-        ("HELD", 6, "6 values the vehicle holds (the last ones sent; with a trigger only)"),
-        ("TX", 6, "6 transmissions per quantizer slot (their sum is S_TRANS)"),
-        ("HIST", 6 * HIST_BINS, "6 x HIST_BINS counts of the transmitted levels by signed code (HIST_HALF + s code)"),
+        ("HELD", 6, "6 values the vehicle holds (the last ones sent; with a trigger only) [the slot's unit]"),
+        ("SENT", 6, "what each quantizer slot sent since the engine last booked it (simulation/engine.py "
+         "book_link, which clears it): 0 nothing, else +-(1 + its code), the sign of the level (sent_code) [1]"),
     ],
     size="S_SIZE",
 )
 (
-    S_TRANS, S_Q, S_ATTF_PHI, S_ATTF_THETA, S_BND1, S_BND2, S_BND2_MEMO, S_HELD, S_TX, S_HIST, S_SIZE
+    S_Q, S_ATTF_PHI, S_ATTF_THETA, S_BND1, S_BND2, S_BND2_MEMO, S_HELD, S_SENT, S_SIZE
 ) = STATE_HEADER.offsets()
 STATE_HEADER.check(globals())
 
@@ -164,13 +160,10 @@ def pack_link_header(h: np.ndarray, cfg: object) -> None:
 
 
 @hot(inline="always")
-def count_transmission(i: int, q: float, cs: np.ndarray, o: int) -> None:
-    """Book a transmission of ``q`` on slot i: its count and its level's bin (the quantizer's code at ``o``)."""
-    cs[S_TRANS] += 1.0
-    cs[S_TX + i] += 1.0
-    c = min(cs[o + QS_CODE], float(HIST_HALF))
-    b = HIST_HALF + int(c if q > 0.0 else -c)
-    cs[S_HIST + i * HIST_BINS + b] += 1.0
+def sent_code(q: float, code: float) -> float:
+    """What ``cs[S_SENT + i]`` holds for a transmission of ``q`` at the quantizer's ``code`` (>= 0): 1 + code,
+    negative unless q > 0 (so 0 means nothing sent, and a dead-zone 0 is -1)."""
+    return code + 1.0 if q > 0.0 else -(code + 1.0)
 
 
 # out of line on purpose (only with a trigger); forceinline=False as for the quantizer's slow path
@@ -186,16 +179,17 @@ def trigger_send(i: int, q: float, cp: np.ndarray, cs: np.ndarray, o: int) -> fl
         thr += cp[H_TRIG_REL] * abs(held)
     if q != held and not gap < thr:
         cs[S_HELD + i] = q
-        count_transmission(i, q, cs, o)
+        cs[S_SENT + i] = sent_code(q, cs[o + QS_CODE])
         return q
     return held
 
 
 @hot(inline="always")
 def quantize(i: int, u: float, cp: np.ndarray, cs: np.ndarray) -> float:
-    """Q(u) of eqs. 4-5 on quantizer slot i (0..5), counting transmissions; identity when disabled. With a
-    trigger (``quantizer.trigger``) the quantizer still steps every sample, and the value returned is the one the
-    vehicle holds (:func:`trigger_send`)."""
+    """Q(u) of eqs. 4-5 on quantizer slot i (0..5), noting a transmission (a change of the quantized value) in
+    ``cs[S_SENT + i]`` for the engine to book; identity when disabled. With a trigger (``quantizer.trigger``)
+    the quantizer still steps every sample, and the value returned is the one the vehicle holds
+    (:func:`trigger_send`). A step quantizes each slot once a sample."""
     if cp[H_QON] == 0.0:
         return u
     o = S_Q + i * QS_SIZE
@@ -204,7 +198,7 @@ def quantize(i: int, u: float, cp: np.ndarray, cs: np.ndarray) -> float:
     if cp[H_TRIG] != 0.0:
         return trigger_send(i, q, cp, cs, o)
     if q != before:
-        count_transmission(i, q, cs, o)
+        cs[S_SENT + i] = sent_code(q, cs[o + QS_CODE])
     return q
 
 

@@ -140,6 +140,7 @@ class QuadrotorEnv(gymnasium.Env):
         self._e1 = np.empty(6)
         self._row = np.empty(en.L_SIZE)
         self._cs = self._monitor.init(p.cp)
+        self._book = np.zeros(en.BK_SIZE)  # the link's bookkeeping, as the loops keep it (engine.book_link)
         self.summary = en.new_summary()
         self._k = 0
         self._done = True
@@ -163,6 +164,7 @@ class QuadrotorEnv(gymnasium.Env):
             if x0.shape != (N_STATE,) or not np.all(np.isfinite(x0)):
                 raise ValueError(f"options['initial_state']: a finite 12-vector, got shape {x0.shape}")
         self._cs = self._monitor.init(self._p.cp)
+        self._book[:] = 0.0
         self.summary = en.new_summary()
         en.begin_summary(self._p.cp, self.summary)  # the metric window (metrics.from_s), as the loops set it
         self._out[:] = 0.0
@@ -186,12 +188,12 @@ class QuadrotorEnv(gymnasium.Env):
         out[:] = 0.0
         if self.action_kind == "u":  # the scenario's quantizer, the thrust clamp, eq. 2 inverted: the built-ins' path
             cm.finish(a[0], a[1], a[2], a[3], p.cp, self._cs, out)
+            en.book_link(self._cs, self._book)
         else:  # rotor forces: sent as they are (no quantizer, no clamp other than the rotor limits)
             out[cm.OUT_F : cm.OUT_F + 4] = a
             forces_to_inputs(a, self._nominal, out[cm.OUT_U : cm.OUT_U + 4])
         e1 = self._e1  # the monitor's errors, as simulation/loop.py python_law has them
-        e1[0], e1[1], e1[2] = meas[0] - ref[0], meas[1] - ref[1], meas[2] - ref[2]
-        e1[3], e1[4], e1[5] = meas[3], meas[4], meas[5] - ref[9]
+        cm.tracking_error_e1(meas, ref, 0.0, 0.0, e1)  # no attitude references: against 0 (x - 0.0 is x)
         cm.monitor_constraints(t, e1, p.cp, self._cs, out)
         summary = self.summary
         viol0, sat0 = summary[en.R_VIOL], summary[en.R_SAT]
@@ -210,7 +212,7 @@ class QuadrotorEnv(gymnasium.Env):
         if not terminated:
             self._observe(k, k * h)
         if self._done:
-            en.end_summary(p.cp, self._cs, summary)  # the link's figures, as the loops end a flight
+            en.end_summary(p.cp, self._book, summary)  # the link's figures, as the loops end a flight
             if summary[en.R_STATUS] == en.STATUS_OK and summary[en.R_VIOL] > 0:
                 summary[en.R_STATUS] = en.STATUS_VIOLATED
             info["status"] = ("ok", "diverged", "constraint_violated")[int(summary[en.R_STATUS])]

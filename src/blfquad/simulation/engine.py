@@ -65,7 +65,6 @@ from blfquad.control.common import (
     H_FROM_K,
     H_QON,
     H_QPLACE,
-    HIST_BINS,
     OUT_ATT,
     OUT_F,
     OUT_PHI1,
@@ -74,8 +73,7 @@ from blfquad.control.common import (
     OUT_XI,
     OUT_Z1,
     OUT_Z2,
-    S_HIST,
-    S_TX,
+    S_SENT,
     tracking_error_e1,
 )
 from blfquad.layout import Layout
@@ -153,6 +151,23 @@ SUMMARY = Layout(
     R_ENTROPY, R_SIZE
 ) = SUMMARY.offsets()
 SUMMARY.check(globals())
+
+
+# ---- the bench's own bookkeeping of the link, kept by the engine (not the controller's state) -------------------
+HIST_HALF = 255  # signed codes beyond +-HIST_HALF share the end bins (|u| > u_min rho^-127: 6.6e5 u_min)
+HIST_BINS = 2 * HIST_HALF + 1
+
+BOOK = Layout(
+    "BK_",
+    0,
+    [
+        ("TX", 6, "6 transmissions per quantizer slot [1]"),
+        ("HIST", 6 * HIST_BINS, "6 x HIST_BINS counts of the levels sent, by signed code (HIST_HALF + s code) [1]"),
+    ],
+    size="BK_SIZE",
+)
+(BK_TX, BK_HIST, BK_SIZE) = BOOK.offsets()
+BOOK.check(globals())
 
 
 class _BySpec:
@@ -348,6 +363,26 @@ def finish_sample(
     return check_divergence(k, x, box, res)
 
 
+@hot(inline="always")
+def book_link(cs: np.ndarray, book: np.ndarray) -> None:
+    """After the controller's step: book what each quantizer slot sent this sample (control/common.py
+    ``S_SENT``: 0 nothing, else +-(1 + its code)) into the engine's ``book`` (``BK_*``), its count and its
+    level's bin, and clear the slot for the next sample."""
+    for i in range(6):
+        v = cs[S_SENT + i]
+        if v != 0.0:
+            cs[S_SENT + i] = 0.0
+            book[BK_TX + i] += 1.0
+            c = min(abs(v) - 1.0, float(HIST_HALF))
+            b = HIST_HALF + int(c if v > 0.0 else -c)
+            book[BK_HIST + i * HIST_BINS + b] += 1.0
+
+
+def transmissions(res: np.ndarray) -> int:
+    """The flight's transmissions (changes of any quantized value), from its summary: the sum of ``R_TX``."""
+    return int(res[R_TX : R_TX + 6].sum())
+
+
 @hot()
 def begin_summary(cp: np.ndarray, res: np.ndarray) -> None:
     """Before the first sample: the metric window from the controller's common header (``H_FROM_K``)."""
@@ -355,21 +390,21 @@ def begin_summary(cp: np.ndarray, res: np.ndarray) -> None:
 
 
 @hot()
-def end_summary(cp: np.ndarray, cs: np.ndarray, res: np.ndarray) -> None:
-    """After the flight: the link figures from the controller's state (control/common.py ``S_TX``, ``S_HIST``):
+def end_summary(cp: np.ndarray, book: np.ndarray, res: np.ndarray) -> None:
+    """After the flight: the link figures from the engine's bookkeeping (``BK_TX``, ``BK_HIST``, :func:`book_link`):
     transmissions, distinct levels and the entropy of the transmitted levels, per quantizer slot."""
     res[R_LINK] = 1.0 if cp[H_QON] != 0.0 else 0.0
     # without the quantizer the vehicle is sent the four commands U_1..U_4 as floats, whatever the placement
     res[R_LINK_CH] = 4.0 if (cp[H_QPLACE] == 1.0 or cp[H_QON] == 0.0) else 6.0
     for i in range(6):
-        n = cs[S_TX + i]
+        n = book[BK_TX + i]
         res[R_TX + i] = n
         levels = 0.0
         h = 0.0
         if n > 0.0:
-            o = S_HIST + i * HIST_BINS
+            o = BK_HIST + i * HIST_BINS
             for b in range(HIST_BINS):
-                c = cs[o + b]
+                c = book[o + b]
                 if c > 0.0:
                     levels += 1.0
                     p = c / n
@@ -403,7 +438,7 @@ def _fly(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np.ndarray
     cp, cs = ctrl
     pp, dp, x, f = plant
     rp, n_ctrl, n_sub, plant_dt, box = run
-    ref, out, meas, f_cmd, e, u, work, dummy = scratch
+    ref, out, meas, f_cmd, e, u, work, dummy, book = scratch
     h = plant_dt * n_sub
     do_log = log.shape[0] > 0
     sp = pp[P_SENS : P_SENS + SP_SIZE]
@@ -414,10 +449,11 @@ def _fly(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np.ndarray
         reference(t, rp, ref)
         measure(k, t, h, x, meas, sp, f)
         _step(t, meas, ref, cp, cs, out)
+        book_link(cs, book)
         row = log[k] if do_log else dummy
         if finish_sample(k, x, f, ref, out, n_sub, plant_dt, pp, dp, box, work, u, f_cmd, e, res, row, do_log):
             break
-    end_summary(cp, cs, res)
+    end_summary(cp, book, res)
     if res[R_STATUS] == STATUS_OK and res[R_VIOL] > 0.0:
         res[R_STATUS] = STATUS_VIOLATED
 
@@ -439,6 +475,7 @@ def _closed_loop(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np
         np.empty(4),
         np.empty((5, N_STATE)),
         np.empty(L_SIZE),
+        np.zeros(BK_SIZE),
     )
     _fly(ctrl, plant, run, log, res, scratch)
 

@@ -173,6 +173,7 @@ def fly(plant: Plant, law: ControlLaw, p: Packed, log: bool) -> tuple[np.ndarray
     f_cmd = np.empty(4)
     e = np.empty(6)
     dummy = np.empty(en.L_SIZE)
+    book = np.zeros(en.BK_SIZE)
     sp = p.pp[P_SENS : P_SENS + SP_SIZE].copy()
     seed_sensor(sp)
     plant.reset(p.x0, p.f0)
@@ -191,6 +192,7 @@ def fly(plant: Plant, law: ControlLaw, p: Packed, log: bool) -> tuple[np.ndarray
                 summary[en.R_STATUS_K] = k
                 failure = str(exc)
                 break
+            en.book_link(p.cs, book)
             row = logarr[k] if log else dummy
             if en.record_sample(k, t, plant.x, ref, out, plant.limits, f_cmd, e, summary, row, log):
                 break
@@ -200,7 +202,7 @@ def fly(plant: Plant, law: ControlLaw, p: Packed, log: bool) -> tuple[np.ndarray
     finally:
         plant.close()
     wall = time.perf_counter() - t0
-    en.end_summary(p.cp, p.cs, summary)
+    en.end_summary(p.cp, book, summary)
     if summary[en.R_STATUS] == en.STATUS_OK and summary[en.R_VIOL] > 0:
         summary[en.R_STATUS] = en.STATUS_VIOLATED
     return summary, logarr, wall, failure

@@ -174,7 +174,7 @@ def fly_resolved(cfg: Config, controller: str | PythonController, gains: Any, lo
         en.run_closed_loop(p.cid, *p.args(x, f), logarr, summary)
         wall = time.perf_counter() - t0
         conf = resolved_config(cfg, controller, gains)
-        return assemble(cfg, controller, conf, summary, logarr, int(p.cs[cm.S_TRANS]), wall, {})
+        return assemble(cfg, controller, conf, summary, logarr, en.transmissions(summary), wall, {})
     plant = plant_of(p)
     if compiled:
         law = compiled_law(p.cid, p.cp, p.cs)
@@ -188,7 +188,7 @@ def fly_resolved(cfg: Config, controller: str | PythonController, gains: Any, lo
         extra["controller_error"] = failure
     if compiled:
         conf = resolved_config(cfg, controller, gains)
-        return assemble(cfg, controller, conf, summary, logarr, int(p.cs[cm.S_TRANS]), wall, extra)
+        return assemble(cfg, controller, conf, summary, logarr, en.transmissions(summary), wall, extra)
     name = type(controller).__name__
     conf = foreign_config(cfg, gains, name, {"python": True})
     if cfg.quantizer.enabled and cfg.quantizer.placement != "commands":
@@ -197,7 +197,7 @@ def fly_resolved(cfg: Config, controller: str | PythonController, gains: Any, lo
             f"placement {cfg.quantizer.placement!r} quantizes the six channel inputs u_1..u_6 inside a built-in "
             "controller; a Python controller returns U_1..U_4, which are quantized instead"
         )
-    return assemble(cfg, name, conf, summary, logarr, int(p.cs[cm.S_TRANS]), wall, extra)
+    return assemble(cfg, name, conf, summary, logarr, en.transmissions(summary), wall, extra)
 
 
 def backend(cfg: Config) -> tuple[Callable[[Packed], Plant], Config]:

@@ -13,7 +13,6 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from blfquad.control import common as cm
 from blfquad.control import registry
 from blfquad.simulation import engine as en
 from blfquad.simulation.batch.drawing import RunBuilder
@@ -123,7 +122,7 @@ def _fly_logged(builder: RunBuilder, chunk: Chunk, out_dir: Path) -> None:
         chunk.cs[i], chunk.res[i] = s, r
         cfg, gains = got
         conf = resolved_config(cfg, builder.controller, gains)
-        res = assemble(cfg, builder.controller, conf, r.copy(), log, int(s[cm.S_TRANS]), float("nan"), {})
+        res = assemble(cfg, builder.controller, conf, r.copy(), log, en.transmissions(r), float("nan"), {})
         res.write(out_dir / "runs" / str(int(chunk.indices[i])).zfill(width))
 
 

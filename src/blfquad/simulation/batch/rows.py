@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from blfquad.control import common as cm
 from blfquad.scenarios.loader import ConfigError
+from blfquad.simulation import engine as en
 from blfquad.simulation import summary as sm
 from blfquad.simulation.batch.packing import Chunk
 from blfquad.simulation.batch.spec import VarySpec, _fmt_value
@@ -39,7 +39,7 @@ def _cell(v: float | int | None) -> str:
 
 def chunk_rows(chunk: Chunk) -> list[list[str]]:
     """The runs.csv rows of a flown chunk."""
-    transmissions = [int(chunk.cs[k, cm.S_TRANS]) for k in range(chunk.indices.size)]
+    transmissions = [en.transmissions(chunk.res[k]) for k in range(chunk.indices.size)]
     return run_rows(chunk.indices, chunk.seeds, chunk.values, chunk.errors, chunk.res, chunk.control_dt, transmissions)
 
 
