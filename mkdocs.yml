@@ -75,6 +75,8 @@ nav:
       - FLS-PID: fls_pid.md
       - Rotor lag, sensing delay, ftaqc-lag: actuator-lag.md
       - ftaqc-lag results: ftaqc-lag-results.md
+      - Actuation (a vehicle's view): actuation.md
+      - Actuation targets: actuation-targets.md
   - API reference:
       - The package: api/index.md
       - Simulation: api/simulation.md

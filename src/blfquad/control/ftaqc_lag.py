@@ -3,7 +3,7 @@
 The paper's scheme (control/ftaqc.py) assumes that the rotors deliver the quantized input at once and that the
 state is measured without delay. Real rotors are a first-order lag of 12-72 ms and motion capture is late by
 10-30 ms; docs/actuator-lag.md shows why eq. 37's high effective gain then breaks the barrier, and derives each
-addition below. Everything of ``ftaqc`` is kept and reused (its channel function, boundaries, RBF, filters,
+addition below. Everything of ``ftaqc`` is kept and reused (its channel law, boundaries, RBF, filters,
 compensation, quantizer and eqs. 49-51); ``ftaqc-lag`` adds:
 
 1. **A third backstepping step on the actuator** (thrust U_1 and the attitude inputs u_4..u_6). The output v of
@@ -33,6 +33,27 @@ compensation, quantizer and eqs. 49-51); ``ftaqc-lag`` adds:
    from rest behind a moving reference. Eq. 8 adjusts Phi_{i,1} on |z_{i,1}| + |o_i|, so that the boundary
    stays above the error from the true reference, which the constraint monitor checks.
 
+The actuation redesign (docs/actuation.md: what a vehicle would accept; each item measured, and switched off
+alone, there):
+
+7. **A sampled-data floor on delta_i** (``kh_max`` > 0): eq. 37's largest slope K in z_2, held over the control
+   step h, gives the sampled pole 1 - K h; delta_i is floored so that K h <= kh_max (:func:`sampled_floor`).
+   Measured: it halves the rotors' total variation on `paper` but costs z accuracy (off in the presets).
+8. **Rotor allocation within the limits** (``rotor_allocation``): U_1..U_4 are made feasible for the nominal
+   rotors before they are sent, the thrust first, then roll and pitch, then yaw (control/allocation.py), and
+   what was not delivered enters q_2 as item 2's difference does. No rotor is asked for less than f_min or
+   more than f_max. On in the presets.
+9. **A certainty-equivalent eq. 37** (``certainty`` per channel, with a bias estimate ``bias_gain``):
+   u = -(Delta + b) + kappa u_37; eq. 37 itself dominates Delta, a relay of amplitude |Delta| / (1 - kappa)
+   that carries gravity. Measured: it removes the relay but loses eq. 37's robustness to a lighter vehicle
+   (off in the presets).
+10. **A floor on the barrier denominators** (``barrier_floor``): (Phi^2 - z^2) / Phi^2 >= floor inside the
+    laws, so that past a breach the gains grow at most 1 / floor times and the flight goes on violated instead
+    of overflowing (ftaqc keeps its 1e-9). On in the presets (0.05).
+
+The presets also lower the actuator filter (150 -> 60 rad/s: the lead's high-frequency gain tau_n w_f from 6.75
+to 2.7) and the x, y rate loops (10 -> 5 rad/s), docs/actuation.md.
+
 With ``tau_n = 0`` item 1 is the identity (u = v), with D = 0 item 3 is, and with a_g = 0 item 6 is; with all
 of them off, ``eps = 0`` and unit scales, ``ftaqc-lag`` is ``ftaqc`` exactly (a test checks it).
 """
@@ -46,24 +67,46 @@ from pydantic import Field
 
 from blfquad.compiled import hot
 from blfquad.control import ftaqc as ft
+from blfquad.control.allocation import allocate
 from blfquad.control.command_filter import FP_SIZE, FS_SIZE, filter_advance_at, filter_output_at, filter_params
 from blfquad.control.common import (
-    H_BSCALE,
+    H_BSCALE2,
     H_DT,
     H_G,
     H_U1MAX,
     H_U1MIN,
     H_VEH,
+    OUT_F,
     OUT_U,
+    OUT_Z2,
     attitude_stage,
     init_common_state,
     position_stage,
 )
-from blfquad.control.spec import ControllerSpec
+from blfquad.control.spec import ControllerSpec, Start
 from blfquad.errors import ConfigError
 from blfquad.layout import Layout
 from blfquad.plant.params import P_B, P_FMAX, P_FMIN, P_JXX, P_JYY, P_JZZ, P_K, P_L, P_M
 from blfquad.scenarios.fields import NonNeg, NonNegVec6, PosFloat, PosVec6
+from blfquad.vectors import (
+    REF_AX,
+    REF_PSI,
+    REF_PSI_DOT,
+    REF_VX,
+    REF_VY,
+    REF_VZ,
+    REF_X,
+    REF_Y,
+    REF_Z,
+    X_PHI,
+    X_PHI_DOT,
+    X_PSI,
+    X_PSI_DOT,
+    X_THETA,
+    X_THETA_DOT,
+    X_VX,
+    X_X,
+)
 
 MAX_DELAY_STEPS = 200  # predictor ring length (control steps)
 GOV_KP = 5.7735026894  # peak |o''| T^2 / |o0| of the governor's position part (10 / sqrt(3))
@@ -82,12 +125,22 @@ PARAMS = Layout(
         ("ND", 1, "predictor horizon in control steps (0: none)"),
         ("AG", 1, "start-up governor's acceleration budget a_g [m/s^2] (0: no governor)"),
         ("TMIN", 1, "its shortest duration [s]"),
-        ("TMAX", 1, "its longest duration [s] (below T_c, so that Phi_{i,1} has not shrunk yet)"),
+        ("TMAX", 1, "its longest duration [s] (Phi_{i,1} shrinks meanwhile; eq. 8 decides on |z_1| + |o|)"),
         ("FP", 4 * FP_SIZE, "4 actuator command filters (U_1, u_4, u_5, u_6), FP_SIZE each"),
+        ("WRATE", 6, "6 x rate-loop bandwidth omega_i of item 4's delta_i rule [rad/s] (0: eq. 37's delta_i)"),
+        ("DMAX", 6, "6 caps of that delta_i (the residual of eq. 41) [1]"),
+        ("KHMAX", 1, "item 7: the largest slope K of eq. 37 times the control step, K h [1] (0: no floor)"),
+        ("ALLOC", 1, "item 8: 1 to allocate U_1..U_4 within the nominal rotor limits (thrust first) [flag]"),
+        ("LAW", 6, "item 9, per channel: 0 eq. 37 as printed, 1 u = -Delta - b_i + kappa u_37 [flag]"),
+        ("BGAIN", 6, "item 9: the bias estimate's gain gamma_b in b_i' = gamma_b eta_i [1/s]"),
+        ("BMAX", 6, "item 9: its bound |b_i| <= b_max (projection) [channel units: m/s^2, rad/s^2]"),
     ],
     size="A_SIZE",
 )
-(A_TAUN, A_EA, A_K3, A_Q2C, A_SATM, A_ND, A_AG, A_TMIN, A_TMAX, A_FP, A_SIZE) = PARAMS.offsets()
+(
+    A_TAUN, A_EA, A_K3, A_Q2C, A_SATM, A_ND, A_AG, A_TMIN, A_TMAX, A_FP, A_WRATE, A_DMAX, A_KHMAX, A_ALLOC, A_LAW,
+    A_BGAIN, A_BMAX, A_SIZE
+) = PARAMS.offsets()
 PARAMS.check(globals())
 
 # ---- state after ftaqc's -------------------------------------------------------------------------------------------
@@ -100,13 +153,15 @@ STATE = Layout(
         ("INIT", 1, "0 until the first sample"),
         ("RING", 3 * MAX_DELAY_STEPS, "MAX_DELAY_STEPS x 3 commanded accelerations"),
         ("HEAD", 1, "next ring slot"),
-        ("PM", 6, "scratch: the predicted position (3) and velocity (3)"),
+        ("PM_POS", 3, "scratch: the predicted position [m]"),
+        ("PM_VEL", 3, "scratch: the predicted velocity [m/s]"),
         ("GOV", 18, "3 x 6 coefficients of the governor's offset polynomial o_j(s), s = t / T_g"),
-        ("TG", 1, "the governor's duration T_g, sized at the first sample"),
+        ("TG", 1, "the governor's duration T_g, sized at the first sample [s]"),
+        ("BIAS", 6, "item 9: the bias estimates b_i [channel units]"),
     ],
     size="BS_SIZE",
 )
-(B_A, B_FS, B_INIT, B_RING, B_HEAD, B_PM, B_GOV, B_TG, BS_SIZE) = STATE.offsets()
+(B_A, B_FS, B_INIT, B_RING, B_HEAD, B_PM_POS, B_PM_VEL, B_GOV, B_TG, B_BIAS, BS_SIZE) = STATE.offsets()
 STATE.check(globals())
 
 
@@ -128,6 +183,25 @@ class FtaqcLagGains(ft.FtaqcGains):
     governor_accel: NonNeg = Field(0.0, description="m/s^2, start-up governor's acceleration budget (0: none)")
     governor_min_s: NonNeg = Field(0.5, description="s, the governor's shortest duration")
     governor_max_s: NonNeg = Field(1.5, description="s, its longest duration (keep it below boundary.tc_s)")
+    kh_max: NonNeg = Field(
+        0.0, description="item 7: eq. 37's slope K times the control step h stays <= this (0: no floor on delta_i)"
+    )
+    rotor_allocation: bool = Field(
+        False, description="item 8: U_1..U_4 allocated within the nominal rotor limits, thrust first, yaw last"
+    )
+    certainty: list[bool] = Field(
+        [False] * 6,
+        min_length=6,
+        max_length=6,
+        description="item 9, per channel: eq. 37 as printed (false), or u = -Delta + kappa * eq. 37 (true: Delta "
+        "cancelled, only the quantizer's sector dominated; docs/actuation.md)",
+    )
+    bias_gain: NonNegVec6 = Field([0.0] * 6, description="1/s, item 9: b_i' = gamma_b eta_i, the bias estimate")
+    bias_max: PosVec6 = Field([5.0] * 6, description="item 9: |b_i| <= b_max (channel units)")
+    barrier_floor: float = Field(
+        1e-9, gt=0.0, lt=1.0, description="item 10: floor on (Phi^2 - z^2) / Phi^2 in the laws: past the barrier the "
+        "gains stay at most 1/floor times their value at z = 0 (ftaqc: 1e-9, a numerical guard)",
+    )
 
 
 def pack_ftaqc_lag(header: np.ndarray, g, cfg) -> np.ndarray:
@@ -136,7 +210,7 @@ def pack_ftaqc_lag(header: np.ndarray, g, cfg) -> np.ndarray:
 
     h = header[H_DT]
     scaled = header.copy()
-    scaled[H_BSCALE + 6 : H_BSCALE + 12] *= np.asarray(g.phi2_scale)
+    scaled[H_BSCALE2 : H_BSCALE2 + 6] *= np.asarray(g.phi2_scale)
     cp = np.zeros(A_SIZE)
     cp[: ft.CP_SIZE] = ft.pack_ftaqc(scaled, g, cfg)
     tau_n = assumed_lag(cfg)
@@ -149,11 +223,40 @@ def pack_ftaqc_lag(header: np.ndarray, g, cfg) -> np.ndarray:
     cp[A_AG] = g.governor_accel
     cp[A_TMIN] = g.governor_min_s
     cp[A_TMAX] = max(g.governor_max_s, g.governor_min_s)
+    cp[A_KHMAX] = g.kh_max
+    cp[A_ALLOC] = 1.0 if g.rotor_allocation else 0.0
+    cp[A_LAW : A_LAW + 6] = [1.0 if on else 0.0 for on in g.certainty]
+    cp[A_BGAIN : A_BGAIN + 6] = g.bias_gain
+    cp[A_BMAX : A_BMAX + 6] = g.bias_max
+    cp[ft.F_BEPS] = g.barrier_floor
+    if g.kh_max >= 1.0:
+        raise ConfigError(f"controller.ftaqc-lag.kh_max: must be in [0, 1) (the sampled pole 1 - K h), got {g.kh_max}")
     for k in range(4):
         cp[A_FP + k * FP_SIZE : A_FP + (k + 1) * FP_SIZE] = filter_params(
             g.actuator_filter_wn, g.actuator_filter_damping, h
         )
+    cp[A_WRATE : A_WRATE + 6] = g.rate_bandwidth
+    cp[A_DMAX : A_DMAX + 6] = g.delta_max
     return cp
+
+
+LEAD_NOISE_GAIN = 2.7  # the actuator lead's high-frequency gain tau_n w_f the presets allow (docs/actuation.md)
+FILTER_KH = 0.3  # and the filter's w_f h at most
+
+
+def actuator_filter_bandwidth(
+    tau_n: float, h: float, noise_gain: float = LEAD_NOISE_GAIN, kh: float = FILTER_KH
+) -> float:
+    """The actuator step's filter bandwidth w_f [rad/s] for an assumed lag tau_n [s] at the control step h [s].
+
+    The lead u = a + tau_n (xi_3-dot - k_3 z_3) passes v through its filter (xi_3, xi_3-dot): above 1 / tau_n
+    it multiplies what v carries at frequency w by about tau_n min(w, w_f), the quantizer's steps and the
+    sensor noise included, so its high-frequency gain is tau_n w_f. The rule keeps that gain at ``noise_gain``
+    and the sampled filter well inside its step (w_f h <= ``kh``): w_f = min(noise_gain / tau_n, kh / h). With
+    the presets' tau_n = 45 ms and h = 1 ms: 60 rad/s (it was 150: a gain of 6.75, the 50-Hz chatter)."""
+    if tau_n <= 0.0:
+        return kh / h
+    return min(noise_gain / tau_n, kh / h)
 
 
 def delay_steps(delay_s: float, h: float) -> int:
@@ -172,13 +275,77 @@ def init_ftaqc_lag(cp: np.ndarray) -> np.ndarray:
     return init_common_state(cp, BS_SIZE)
 
 
+@hot(inline="always")
+def sized_delta(big_delta: float, w: float, phi2: float, kappa: float, delta_max: float) -> float:
+    """Item 4: delta_i = min(Delta^2 / ((1 - kappa) w Phi_2^2), delta_max): eq. 37's slope at eta = 0 is then
+    du/dz_2 = w, a rate loop of bandwidth w [rad/s] whatever |Delta| (docs/actuator-lag.md); floored at 1e-12."""
+    d = big_delta * big_delta / ((1.0 - kappa) * w * phi2 * phi2)
+    return max(min(d, delta_max), 1e-12)
+
+
+@hot(inline="always")
+def sampled_floor(big_delta: float, z2: float, phi2: float, kappa: float, h: float, kh_max: float) -> float:
+    """Item 7: the smallest delta_i for which eq. 37 is a stable sampled-data loop at the control step h.
+
+    Eq. 37's slope in z_2 is largest at eta = 0, where du/dz_2 = -Delta^2 / ((1 - kappa) delta) * deta/dz_2, and
+    eta = z_2 / (Phi_2^2 - z_2^2) has deta/dz_2 = (Phi_2^2 + z_2^2) / (Phi_2^2 - z_2^2)^2. Held over a step, z_2
+    then moves by -K h z_2 with K that slope: the sampled pole is 1 - K h, a relay (negative pole, period two
+    samples) once K h > 1 and unstable once K h > 2. Flooring delta_i at
+    Delta^2 h (Phi_2^2 + z_2^2) / ((1 - kappa) kh_max (Phi_2^2 - z_2^2)^2) keeps K h <= kh_max < 1 whatever
+    |Delta| and however near the barrier z_2 is. The price is in eq. 41's residual: eta u <= -|eta Delta| + delta_i
+    (docs/actuation.md)."""
+    d2 = max(phi2 * phi2 - z2 * z2, ft.BARRIER_EPS * phi2 * phi2)  # the smallest floor: the largest slope
+    slope = (phi2 * phi2 + z2 * z2) / (d2 * d2)
+    return big_delta * big_delta * h * slope / ((1.0 - kappa) * kh_max)
+
+
+@hot(inline="always")
+def certainty_control(big_delta: float, u37: float, kappa: float) -> float:
+    """Item 9: u = -Delta + kappa u_37, with u_37 eq. 37's value.
+
+    Eq. 37 dominates Delta: for |eta Delta| >> delta it gives u = -sgn(eta) |Delta| / (1 - kappa), so u jumps by
+    2 |Delta| / (1 - kappa) when z_2 changes sign; Delta carries the feed-forward (gravity on z, xi-dot), and the
+    thrust swings by twice gravity across a sign change of the velocity error: a relay. Cancelling Delta and
+    dominating only what the quantizer adds keeps the inequality eq. 41 needs: with Q(u) = u + e_q, |e_q| <= kappa
+    |u| + u_min (the sector bound), eta (Q(u) + Delta) <= kappa delta / (1 - kappa) + u_min |eta| (derivation in
+    docs/actuation.md), a smaller residual than eq. 37's delta, and eq. 37's slope in z_2 is multiplied by kappa
+    (0.053 for Table 2's rho = 0.9)."""
+    return -big_delta + kappa * u37
+
+
+@hot(forceinline=True)
+def lag_channel(
+    i: int, t: float, track: tuple[float, float, float, float, float], cp: np.ndarray, cs: np.ndarray,
+    out: np.ndarray, z1_margin: float,
+) -> float:
+    """ftaqc's channel (control/ftaqc.py :func:`~blfquad.control.ftaqc.channel_law`, ``z1_margin`` the offset of
+    the start-up governor, item 6) with eq. 37's delta_i sized by item 4 where ``rate_bandwidth`` is set;
+    returns v_i, the output of eq. 37 before the actuator step."""
+    eta, big_delta, phi2, alpha, xi, q1, q2 = ft.channel_law(i, t, track, cp, cs, out, z1_margin)
+    delta_i = cp[ft.F_DELTA + i]
+    w = cp[A_WRATE + i]
+    if w > 0.0:
+        delta_i = sized_delta(big_delta, w, phi2, cp[ft.F_KAPPA], cp[A_DMAX + i])
+    if cp[A_KHMAX] > 0.0:
+        delta_i = max(delta_i, sampled_floor(big_delta, out[OUT_Z2 + i], phi2, cp[ft.F_KAPPA], cp[H_DT], cp[A_KHMAX]))
+    kappa = cp[ft.F_KAPPA]
+    u = ft.smoothed_control(eta, delta_i, big_delta, kappa)
+    if cp[A_LAW + i] != 0.0:
+        b = cs[B_BIAS + i]
+        u = certainty_control(big_delta + b, u, kappa)
+        b += cp[H_DT] * cp[A_BGAIN + i] * eta
+        cs[B_BIAS + i] = min(max(b, -cp[A_BMAX + i]), cp[A_BMAX + i])
+    ft.channel_update(i, alpha, xi, q1, q2, cp, cs)
+    return u
+
+
 @hot(forceinline=True)
 def predict(meas: np.ndarray, cp: np.ndarray, cs: np.ndarray) -> None:
     """Item 3: position and velocity carried over the assumed delay with the commanded accelerations of the
-    last n_D samples (oldest first, trapezoidal in position), into cs[B_PM:] (positions, then velocities)."""
+    last n_D samples (oldest first, trapezoidal in position), into cs[B_PM_POS:] and cs[B_PM_VEL:]."""
     for j in range(3):
-        cs[B_PM + j] = meas[j]
-        cs[B_PM + 3 + j] = meas[6 + j]
+        cs[B_PM_POS + j] = meas[X_X + j]
+        cs[B_PM_VEL + j] = meas[X_VX + j]
     n = int(cp[A_ND])
     if n == 0:
         return
@@ -188,8 +355,8 @@ def predict(meas: np.ndarray, cp: np.ndarray, cs: np.ndarray) -> None:
         o = B_RING + 3 * ((head - m) % MAX_DELAY_STEPS)
         for j in range(3):
             a = cs[o + j]
-            cs[B_PM + j] += h * (cs[B_PM + 3 + j] + 0.5 * h * a)
-            cs[B_PM + 3 + j] += h * a
+            cs[B_PM_POS + j] += h * (cs[B_PM_VEL + j] + 0.5 * h * a)
+            cs[B_PM_VEL + j] += h * a
 
 
 @hot(forceinline=True)
@@ -250,8 +417,26 @@ def update_actuator_model(cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> No
 
 
 @hot(forceinline=True)
+def allocate_sent(bx: float, by: float, bz: float, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
+    """Item 8: the sent U_1..U_4 (out[OUT_U:]) made feasible for the nominal rotors (control/allocation.py: the
+    thrust first, then roll and pitch, then yaw), the rotor commands out[OUT_F:] with them; what was not
+    delivered, U' - U, enters q_2 as the actuator filter's difference does (item 2), the thrust's along the
+    measured body z axis."""
+    u1, u2, u3, u4 = out[OUT_U], out[OUT_U + 1], out[OUT_U + 2], out[OUT_U + 3]
+    n1, n2, n3, n4 = allocate(u1, u2, u3, u4, cp, H_VEH, out, OUT_F)
+    out[OUT_U], out[OUT_U + 1], out[OUT_U + 2], out[OUT_U + 3] = n1, n2, n3, n4
+    d1 = n1 - u1
+    compensate_q2(0, d1 * bx, cp, cs)
+    compensate_q2(1, d1 * by, cp, cs)
+    compensate_q2(2, d1 * bz, cp, cs)
+    compensate_q2(3, n2 - u2, cp, cs)
+    compensate_q2(4, n3 - u3, cp, cs)
+    compensate_q2(5, n4 - u4, cp, cs)
+
+
+@hot(forceinline=True)
 def compensate_q2(i: int, dq: float, cp: np.ndarray, cs: np.ndarray) -> None:
-    """Item 2: add the input (xi_3 - v) to q_{i,2}' = -k_2 q_2 + (xi_3 - v); ftaqc_channel has already applied
+    """Item 2: add the input (xi_3 - v) to q_{i,2}' = -k_2 q_2 + (xi_3 - v); ftaqc's channel_update has already applied
     the decay exp(-k_2 h), so the exact ZOH update adds (1 - exp(-k_2 h)) / k_2 times the input."""
     if cp[A_Q2C] != 0.0 and cp[ft.F_COMP] != 0.0:
         cs[ft.G_Q2 + i] += (1.0 - cp[ft.F_EK2 + i]) / cp[ft.F_K2 + i] * dq
@@ -268,15 +453,15 @@ def governor_init(cs: np.ndarray, ref: np.ndarray, cp: np.ndarray) -> None:
     ag = cp[A_AG]
     tg = cp[A_TMIN]
     for j in range(3):
-        dp, dv = cs[B_PM + j] - ref[j], cs[B_PM + 3 + j] - ref[3 + j]
+        dp, dv = cs[B_PM_POS + j] - ref[REF_X + j], cs[B_PM_VEL + j] - ref[REF_VX + j]
         tg = max(tg, GOV_KV * abs(dv) / ag, np.sqrt(GOV_KP * abs(dp) / ag))
     tg = min(tg, cp[A_TMAX])
     cs[B_TG] = tg
     for j in range(3):
-        a0 = cs[B_PM + j] - ref[j]
-        dv = cs[B_PM + 3 + j] - ref[3 + j]
+        a0 = cs[B_PM_POS + j] - ref[REF_X + j]
+        dv = cs[B_PM_VEL + j] - ref[REF_VX + j]
         a1 = 3.0 * a0 + dv * tg
-        a2 = 6.0 * a0 + 3.0 * dv * tg - 0.5 * ref[6 + j] * tg * tg
+        a2 = 6.0 * a0 + 3.0 * dv * tg - 0.5 * ref[REF_AX + j] * tg * tg
         # (1 - s)^3 (a0 + a1 s + a2 s^2), (1 - s)^3 = 1 - 3 s + 3 s^2 - s^3
         o = B_GOV + 6 * j
         cs[o] = a0
@@ -307,7 +492,7 @@ def governor_offset(j: int, t: float, cp: np.ndarray, cs: np.ndarray) -> tuple[f
 @hot(forceinline=True)
 def body_z(meas: np.ndarray) -> tuple[float, float, float]:
     """The body z axis in the world frame from the measured ZYX angles (eq. 1's translational rows)."""
-    phi, theta, psi = meas[3], meas[4], meas[5]
+    phi, theta, psi = meas[X_PHI], meas[X_THETA], meas[X_PSI]
     cf, sf, ct, st, cps, sps = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
     return cf * st * cps + sf * sps, cf * st * sps - sf * cps, cf * ct
 
@@ -316,7 +501,7 @@ def body_z(meas: np.ndarray) -> tuple[float, float, float]:
 def ftaqc_lag_step(
     t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray
 ) -> None:
-    """One control sample of ``ftaqc-lag`` (items 1-5 of the module docstring around ftaqc's channels)."""
+    """One control sample of ``ftaqc-lag`` (items 1-6 of the module docstring around ftaqc's channel law)."""
     if cs[B_INIT] == 0.0:  # the thrust model starts at hover, as the plant does
         cs[B_A] = cp[H_G]
         cs[B_INIT] = 1.0
@@ -329,14 +514,18 @@ def ftaqc_lag_step(
         ox, oxd = governor_offset(0, t, cp, cs)
         oy, oyd = governor_offset(1, t, cp, cs)
         oz, ozd = governor_offset(2, t, cp, cs)
-    p0, p1, p2, v0, v1, v2 = cs[B_PM], cs[B_PM + 1], cs[B_PM + 2], cs[B_PM + 3], cs[B_PM + 4], cs[B_PM + 5]
-    ux = ft.ftaqc_channel(np.int64(0), t, p0, v0, ref[0] + ox, ref[3] + oxd, 0.0, cp, cs, out, abs(ox))
-    uy = ft.ftaqc_channel(np.int64(1), t, p1, v1, ref[1] + oy, ref[4] + oyd, 0.0, cp, cs, out, abs(oy))
-    uz = ft.ftaqc_channel(np.int64(2), t, p2, v2, ref[2] + oz, ref[5] + ozd, g_ff, cp, cs, out, abs(oz))
-    v1, phd, thd, phdd, thdd, _, _ = position_stage(ux, uy, uz, ref[9], cp, cs, out)
-    v4 = ft.ftaqc_channel(np.int64(3), t, meas[3], meas[9], phd, phdd, 0.0, cp, cs, out, 0.0)
-    v5 = ft.ftaqc_channel(np.int64(4), t, meas[4], meas[10], thd, thdd, 0.0, cp, cs, out, 0.0)
-    v6 = ft.ftaqc_channel(np.int64(5), t, meas[5], meas[11], ref[9], ref[10], 0.0, cp, cs, out, 0.0)
+    px, py, pz = cs[B_PM_POS], cs[B_PM_POS + 1], cs[B_PM_POS + 2]  # the predicted position and velocity
+    vx, vy, vz = cs[B_PM_VEL], cs[B_PM_VEL + 1], cs[B_PM_VEL + 2]
+    ux = lag_channel(np.int64(0), t, (px, vx, ref[REF_X] + ox, ref[REF_VX] + oxd, 0.0), cp, cs, out, abs(ox))
+    uy = lag_channel(np.int64(1), t, (py, vy, ref[REF_Y] + oy, ref[REF_VY] + oyd, 0.0), cp, cs, out, abs(oy))
+    uz = lag_channel(np.int64(2), t, (pz, vz, ref[REF_Z] + oz, ref[REF_VZ] + ozd, g_ff), cp, cs, out, abs(oz))
+    v1, phi_d, theta_d, phi_d_dot, theta_d_dot, _, _ = position_stage(ux, uy, uz, ref[REF_PSI], cp, cs, out)
+    roll = (meas[X_PHI], meas[X_PHI_DOT], phi_d, phi_d_dot, 0.0)
+    pitch = (meas[X_THETA], meas[X_THETA_DOT], theta_d, theta_d_dot, 0.0)
+    yaw = (meas[X_PSI], meas[X_PSI_DOT], ref[REF_PSI], ref[REF_PSI_DOT], 0.0)
+    v4 = lag_channel(np.int64(3), t, roll, cp, cs, out, 0.0)
+    v5 = lag_channel(np.int64(4), t, pitch, cp, cs, out, 0.0)
+    v6 = lag_channel(np.int64(5), t, yaw, cp, cs, out, 0.0)
     u1, d1 = actuator_lead(0, v1, cp, cs)
     u1 = min(max(u1, cp[H_U1MIN]), cp[H_U1MAX])
     u4, d4 = actuator_lead(1, v4, cp, cs)
@@ -350,8 +539,18 @@ def ftaqc_lag_step(
     compensate_q2(4, d5, cp, cs)
     compensate_q2(5, d6, cp, cs)
     attitude_stage(u1, u4, u5, u6, cp, cs, out)
+    if cp[A_ALLOC] != 0.0:
+        allocate_sent(bx, by, bz, cp, cs, out)
     push_acceleration(bx, by, bz, cp, cs, out)
     update_actuator_model(cp, cs, out)
+
+
+def check_initial_barrier(cfg: object, gains: FtaqcLagGains, start: Start) -> None:
+    """The preflight of ``ftaqc-lag``: ftaqc's (control/ftaqc.py :func:`~blfquad.control.ftaqc.check_start`)
+    with Phi_{i,2} widened by ``phi2_scale`` (item 5); with the start-up governor (item 6) the position
+    channels' z starts at zero, so only the yaw rate is checked."""
+    rates = (5,) if gains.governor_accel > 0.0 else (0, 1, 2, 5)
+    ft.check_start(start, gains.k1, np.asarray(gains.phi2_scale, dtype=np.float64), rates)
 
 
 SPEC = ControllerSpec(
@@ -362,7 +561,7 @@ SPEC = ControllerSpec(
     pack=pack_ftaqc_lag,
     init=init_ftaqc_lag,
     step=ftaqc_lag_step,
-    preflight=ft.check_initial_barrier,
+    preflight=check_initial_barrier,
     colour="tab:purple",
     barrier=True,
     compile_s=22,

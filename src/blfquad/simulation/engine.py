@@ -60,11 +60,12 @@ from numba.core import event
 from blfquad.compiled import counts_references, hot
 from blfquad.control import registry
 from blfquad.control.common import (
+    ATT_PHI,
+    ATT_THETA,
     H_DT,
     H_FROM_K,
     H_QON,
     H_QPLACE,
-    HIST_BINS,
     OUT_ATT,
     OUT_F,
     OUT_PHI1,
@@ -74,17 +75,17 @@ from blfquad.control.common import (
     OUT_XI,
     OUT_Z1,
     OUT_Z2,
-    S_HIST,
-    S_TX,
+    S_SENT,
+    tracking_error_e1,
 )
 from blfquad.layout import Layout
-from blfquad.plant.dynamics import N_STATE
 from blfquad.plant.native import advance_plant
 from blfquad.plant.params import P_FMAX, P_FMIN, P_SENS
 from blfquad.plant.sensing import SP_SIZE, measure, seed_sensor
-from blfquad.scenarios.reference import REF_SIZE, reference
+from blfquad.scenarios.reference import reference
 from blfquad.simulation import actuation
 from blfquad.simulation.actuation import AC_SIZE
+from blfquad.vectors import N_STATE, REF_SIZE, X_PHI, X_THETA, X_VX, X_X, X_Y, X_Z
 
 CONTROLLER_IDS = registry.IDS  # name -> id (the registration order), live: a registered controller appears
 CONTROLLER_NAMES = registry.NAMES  # id -> name
@@ -157,6 +158,23 @@ SUMMARY = Layout(
 SUMMARY.check(globals())
 
 
+# ---- the bench's own bookkeeping of the link, kept by the engine (not the controller's state) -------------------
+HIST_HALF = 255  # signed codes beyond +-HIST_HALF share the end bins (|u| > u_min rho^-127: 6.6e5 u_min)
+HIST_BINS = 2 * HIST_HALF + 1
+
+BOOK = Layout(
+    "BK_",
+    0,
+    [
+        ("TX", 6, "6 transmissions per quantizer slot [1]"),
+        ("HIST", 6 * HIST_BINS, "6 x HIST_BINS counts of the levels sent, by signed code (HIST_HALF + s code) [1]"),
+    ],
+    size="BK_SIZE",
+)
+(BK_TX, BK_HIST, BK_SIZE) = BOOK.offsets()
+BOOK.check(globals())
+
+
 class _BySpec:
     """A read-only view ``key -> attr`` of the registered specs (by id for STEPS, by name for COMPILE_S)."""
 
@@ -186,14 +204,9 @@ def controller_step(
 
 @hot(inline="always")
 def tracking_errors(x: np.ndarray, ref: np.ndarray, out: np.ndarray, e: np.ndarray) -> None:
-    """e_{i,1} for the six channels: position and yaw against the reference, roll and pitch against the
-    attitude references the controller extracted (eqs. 49-50), as in Figures 8-9."""
-    e[0] = x[0] - ref[0]
-    e[1] = x[1] - ref[1]
-    e[2] = x[2] - ref[2]
-    e[3] = x[3] - out[OUT_ATT]
-    e[4] = x[4] - out[OUT_ATT + 1]
-    e[5] = x[5] - ref[9]
+    """e_{i,1} for the six channels (control/common.py :func:`tracking_error_e1`): roll and pitch against the
+    attitude references the controller extracted (eqs. 49-50, ``out[OUT_ATT:]``), as in Figures 8-9."""
+    tracking_error_e1(x, ref, out[OUT_ATT + ATT_PHI], out[OUT_ATT + ATT_THETA], e)
 
 
 @hot(inline="always")
@@ -260,7 +273,7 @@ def record_sample(
             res[R_SSE + i] += e[i] * e[i]
         # the compensated errors z the controller sees, then the raw errors of the true state (a compensation
         # signal q can keep z = e - q inside Phi while e leaves it: the constraints are on the states)
-        e2_raw = x[6 + i] - out[OUT_XI + i]
+        e2_raw = x[X_VX + i] - out[OUT_XI + i]  # x_{i,2}: the rates follow the channels' order
         for z, phi, raw in (
             (out[OUT_Z1 + i], out[OUT_PHI1 + i], False),
             (out[OUT_Z2 + i], out[OUT_PHI2 + i], False),
@@ -314,9 +327,9 @@ def check_divergence(k: int, x: np.ndarray, box: float, res: np.ndarray) -> bool
         if not np.isfinite(x[j]):
             why = WHY_NONFINITE
     half_pi = 0.5 * np.pi
-    if why == WHY_NONE and (abs(x[3]) >= half_pi or abs(x[4]) >= half_pi):
+    if why == WHY_NONE and (abs(x[X_PHI]) >= half_pi or abs(x[X_THETA]) >= half_pi):
         why = WHY_TILT
-    if why == WHY_NONE and (abs(x[0]) > box or abs(x[1]) > box or abs(x[2]) > box):
+    if why == WHY_NONE and (abs(x[X_X]) > box or abs(x[X_Y]) > box or abs(x[X_Z]) > box):
         why = WHY_BOX
     if why != WHY_NONE:
         res[R_STATUS] = STATUS_DIVERGED
@@ -356,6 +369,26 @@ def finish_sample(
     return check_divergence(k, x, box, res)
 
 
+@hot(inline="always")
+def book_link(cs: np.ndarray, book: np.ndarray) -> None:
+    """After the controller's step: book what each quantizer slot sent this sample (control/common.py
+    ``S_SENT``: 0 nothing, else +-(1 + its code)) into the engine's ``book`` (``BK_*``), its count and its
+    level's bin, and clear the slot for the next sample."""
+    for i in range(6):
+        v = cs[S_SENT + i]
+        if v != 0.0:
+            cs[S_SENT + i] = 0.0
+            book[BK_TX + i] += 1.0
+            c = min(abs(v) - 1.0, float(HIST_HALF))
+            b = HIST_HALF + int(c if v > 0.0 else -c)
+            book[BK_HIST + i * HIST_BINS + b] += 1.0
+
+
+def transmissions(res: np.ndarray) -> int:
+    """The flight's transmissions (changes of any quantized value), from its summary: the sum of ``R_TX``."""
+    return int(res[R_TX : R_TX + 6].sum())
+
+
 @hot()
 def begin_summary(cp: np.ndarray, res: np.ndarray) -> None:
     """Before the first sample: the metric window from the controller's common header (``H_FROM_K``), and the
@@ -365,21 +398,21 @@ def begin_summary(cp: np.ndarray, res: np.ndarray) -> None:
 
 
 @hot()
-def end_summary(cp: np.ndarray, cs: np.ndarray, res: np.ndarray) -> None:
-    """After the flight: the link figures from the controller's state (control/common.py ``S_TX``, ``S_HIST``):
+def end_summary(cp: np.ndarray, book: np.ndarray, res: np.ndarray) -> None:
+    """After the flight: the link figures from the engine's bookkeeping (``BK_TX``, ``BK_HIST``, :func:`book_link`):
     transmissions, distinct levels and the entropy of the transmitted levels, per quantizer slot."""
     res[R_LINK] = 1.0 if cp[H_QON] != 0.0 else 0.0
     # without the quantizer the vehicle is sent the four commands U_1..U_4 as floats, whatever the placement
     res[R_LINK_CH] = 4.0 if (cp[H_QPLACE] == 1.0 or cp[H_QON] == 0.0) else 6.0
     for i in range(6):
-        n = cs[S_TX + i]
+        n = book[BK_TX + i]
         res[R_TX + i] = n
         levels = 0.0
         h = 0.0
         if n > 0.0:
-            o = S_HIST + i * HIST_BINS
+            o = BK_HIST + i * HIST_BINS
             for b in range(HIST_BINS):
-                c = cs[o + b]
+                c = book[o + b]
                 if c > 0.0:
                     levels += 1.0
                     p = c / n
@@ -413,7 +446,7 @@ def _fly(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np.ndarray
     cp, cs = ctrl
     pp, dp, x, f = plant
     rp, n_ctrl, n_sub, plant_dt, box = run
-    ref, out, meas, f_cmd, e, u, work, dummy = scratch
+    ref, out, meas, f_cmd, e, u, work, dummy, book = scratch
     h = plant_dt * n_sub
     do_log = log.shape[0] > 0
     sp = pp[P_SENS : P_SENS + SP_SIZE]
@@ -424,10 +457,11 @@ def _fly(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np.ndarray
         reference(t, rp, ref)
         measure(k, t, h, x, meas, sp, f)
         _step(t, meas, ref, cp, cs, out)
+        book_link(cs, book)
         row = log[k] if do_log else dummy
         if finish_sample(k, x, f, ref, out, n_sub, plant_dt, pp, dp, box, work, u, f_cmd, e, res, row, do_log):
             break
-    end_summary(cp, cs, res)
+    end_summary(cp, book, res)
     if res[R_STATUS] == STATUS_OK and res[R_VIOL] > 0.0:
         res[R_STATUS] = STATUS_VIOLATED
 
@@ -449,6 +483,7 @@ def _closed_loop(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np
         np.empty(4),
         np.empty((5, N_STATE)),
         np.empty(L_SIZE),
+        np.zeros(BK_SIZE),
     )
     _fly(ctrl, plant, run, log, res, scratch)
 

@@ -148,13 +148,10 @@ def python_law(update: Callable, cp: np.ndarray, cs: np.ndarray) -> ControlLaw:
             raise ControllerFailure(t, exc) from exc
         u, phi_d, theta_d = parse_command(ret)
         out[:] = 0.0
-        out[cm.OUT_ATT] = phi_d if phi_d is not None else 0.0
-        out[cm.OUT_ATT + 1] = theta_d if theta_d is not None else 0.0
+        phi_d = out[cm.OUT_ATT + cm.ATT_PHI] = phi_d if phi_d is not None else 0.0
+        theta_d = out[cm.OUT_ATT + cm.ATT_THETA] = theta_d if theta_d is not None else 0.0
         cm.finish(u[0], u[1], u[2], u[3], cp, cs, out)
-        e1[0], e1[1], e1[2] = meas[0] - ref[0], meas[1] - ref[1], meas[2] - ref[2]
-        e1[3] = meas[3] - phi_d if phi_d is not None else meas[3]
-        e1[4] = meas[4] - theta_d if theta_d is not None else meas[4]
-        e1[5] = meas[5] - ref[9]
+        cm.tracking_error_e1(meas, ref, phi_d, theta_d, e1)  # none reported: against 0 (x - 0.0 is x)
         cm.monitor_constraints(t, e1, cp, cs, out)
 
     return law
@@ -176,6 +173,7 @@ def fly(plant: Plant, law: ControlLaw, p: Packed, log: bool) -> tuple[np.ndarray
     f_cmd = np.empty(4)
     e = np.empty(6)
     dummy = np.empty(en.L_SIZE)
+    book = np.zeros(en.BK_SIZE)
     sp = p.pp[P_SENS : P_SENS + SP_SIZE].copy()
     seed_sensor(sp)
     plant.reset(p.x0, p.f0)
@@ -194,6 +192,7 @@ def fly(plant: Plant, law: ControlLaw, p: Packed, log: bool) -> tuple[np.ndarray
                 summary[en.R_STATUS_K] = k
                 failure = str(exc)
                 break
+            en.book_link(p.cs, book)
             row = logarr[k] if log else dummy
             if en.record_sample(k, t, plant.x, ref, out, plant.limits, f_cmd, e, summary, row, log):
                 break
@@ -203,7 +202,7 @@ def fly(plant: Plant, law: ControlLaw, p: Packed, log: bool) -> tuple[np.ndarray
     finally:
         plant.close()
     wall = time.perf_counter() - t0
-    en.end_summary(p.cp, p.cs, summary)
+    en.end_summary(p.cp, book, summary)
     if summary[en.R_STATUS] == en.STATUS_OK and summary[en.R_VIOL] > 0:
         summary[en.R_STATUS] = en.STATUS_VIOLATED
     return summary, logarr, wall, failure
