@@ -202,7 +202,7 @@ def run(
     check_out_path(out_path)
     try:
         ctrl = load_controller(controller)  # a registered name, or FILE.py:Name / module:Name
-        cfg, _ = resolve(scenario, ctrl if isinstance(ctrl, str) else "pid", set_ or [], seed)  # before any file
+        cfg, _ = resolve(scenario, ctrl if isinstance(ctrl, str) else None, set_ or [], seed)  # before any file
         check_log_size(cfg)
     except ConfigError as exc:
         fail(str(exc))

@@ -64,7 +64,7 @@ def check_inputs(scenario: str, controller: str, sets: list[str] | None = None, 
     flown = load_controller(controller)
     runs = backend_sets(scenario, sets, seed)
     for backend in BACKENDS:
-        cfg, _ = resolve(scenario, flown if isinstance(flown, str) else "pid", runs[backend], seed)
+        cfg, _ = resolve(scenario, flown if isinstance(flown, str) else None, runs[backend], seed)
     _backend().rotorpy_setup(cfg)  # the RotorPy vehicle and wind (ConfigError for what it cannot fly)
 
 

@@ -37,7 +37,6 @@ import numpy as np
 from gymnasium import spaces
 
 from blfquad.control import common as cm
-from blfquad.control import registry
 from blfquad.control.boundary import BP_SIZE, BS_SIZE, boundary_eval
 from blfquad.plant.dynamics import N_STATE
 from blfquad.plant.mixing import forces_to_inputs
@@ -112,16 +111,15 @@ class QuadrotorEnv(gymnasium.Env):
             raise ValueError("reward: a callable reward(obs, action, info) -> float")
         if overrides:
             sets = [*(sets or []), *override_sets(overrides)]
-        cfg, gains = resolve(scenario, "pid", sets)
+        cfg, _ = resolve(scenario, None, sets)
         plant_of, cfg = backend(cfg)
         self.cfg = cfg
         self.action_kind = action
         self.reward_fn: Reward = reward or position_error_reward
-        self._p = p = pack(cfg, "pid", gains)  # the reference, disturbance, box and the monitor's boundary
+        self._p = p = pack(cfg, None, None)  # the common header and state: the link and the monitor's boundary
         p.cp[cm.H_QPLACE] = 1.0  # a U action is quantized as a Python controller's U_1..U_4 are (simulation/loop.py)
         self._plant = plant_of(p)
-        self._monitor = registry.get("pid")
-        self._nominal = vehicle(cfg.nominal or cfg.plant).pack()  # as pid's header (H_VEH) and a Python controller
+        self._nominal = vehicle(cfg.nominal or cfg.plant).pack()  # as the header's (H_VEH), a Python controller's
         self.h = p.plant_dt * p.n_sub  # the loop's control step (simulation/loop.py computes t = k h alike)
         self.n_steps = p.n_ctrl
         limits = self._plant.limits
@@ -139,7 +137,7 @@ class QuadrotorEnv(gymnasium.Env):
         self._e = np.empty(6)
         self._e1 = np.empty(6)
         self._row = np.empty(en.L_SIZE)
-        self._cs = self._monitor.init(p.cp)
+        self._cs = cm.init_common_state(p.cp, cm.S_SIZE)
         self._book = np.zeros(en.BK_SIZE)  # the link's bookkeeping, as the loops keep it (engine.book_link)
         self.summary = en.new_summary()
         self._k = 0
@@ -163,7 +161,7 @@ class QuadrotorEnv(gymnasium.Env):
             x0 = np.asarray(options["initial_state"], dtype=np.float64).reshape(-1)
             if x0.shape != (N_STATE,) or not np.all(np.isfinite(x0)):
                 raise ValueError(f"options['initial_state']: a finite 12-vector, got shape {x0.shape}")
-        self._cs = self._monitor.init(self._p.cp)
+        self._cs = cm.init_common_state(self._p.cp, cm.S_SIZE)
         self._book[:] = 0.0
         self.summary = en.new_summary()
         en.begin_summary(self._p.cp, self.summary)  # the metric window (metrics.from_s), as the loops set it

@@ -19,9 +19,10 @@ from blfquad.scenarios.schema import Config, VehicleConfig
 
 @dataclass
 class Packed:
-    """Everything one compiled run needs."""
+    """Everything one compiled run needs (``cid`` None: no registered controller, the common header and state
+    only, for a Python controller, a gym policy or RotorPy's own: the link and the constraint monitor)."""
 
-    cid: int
+    cid: int | None
     cp: np.ndarray
     cs: np.ndarray
     pp: np.ndarray
@@ -48,8 +49,9 @@ def vehicle(vc: VehicleConfig) -> Vehicle:
     return Vehicle(**{k: v for k, v in vc.model_dump().items() if k in fields})
 
 
-def pack_header(cfg: Config, att_ref_wn: float, att_ref_damping: float) -> np.ndarray:
-    """The common controller header (control/common.py ``H_*``)."""
+def pack_header(cfg: Config, att_ref_wn: float | None, att_ref_damping: float | None) -> np.ndarray:
+    """The common controller header (control/common.py ``H_*``); ``att_ref_wn`` None: no attitude reference
+    filter (``H_ATTF`` zero: a controller that is not a built-in one reports its own references)."""
     nominal = vehicle(cfg.nominal)  # the controller's model (scenarios/schema.py NominalConfig)
     h = np.zeros(cm.H_SIZE)
     h[cm.H_DT] = cfg.control_dt_s
@@ -63,7 +65,8 @@ def pack_header(cfg: Config, att_ref_wn: float, att_ref_damping: float) -> np.nd
     h[cm.H_U1MAX] = 4.0 * nominal.rotor_thrust_max / nominal.mass
     h[cm.H_U1MIN] = 4.0 * nominal.rotor_thrust_min / nominal.mass
     h[cm.H_G] = nominal.gravity
-    h[cm.H_ATTF : cm.H_ATTF + FP_SIZE] = filter_params(att_ref_wn, att_ref_damping, cfg.control_dt_s)
+    if att_ref_wn is not None and att_ref_damping is not None:
+        h[cm.H_ATTF : cm.H_ATTF + FP_SIZE] = filter_params(att_ref_wn, att_ref_damping, cfg.control_dt_s)
     h[cm.H_VEH : cm.H_VEH + P_SIZE] = nominal.pack()
     b, b2 = cfg.boundary, cfg.boundary2
     h[cm.H_BND1 : cm.H_BND1 + BP_SIZE] = boundary_params(
@@ -142,20 +145,24 @@ def initial_state(cfg: Config) -> np.ndarray:
     return np.array([*i.position, *i.euler, *i.velocity, *i.euler_rates], dtype=np.float64)
 
 
-def pack(cfg: Config, controller: str, gains) -> Packed:
-    """Pack config and gains for the compiled engine."""
+def pack(cfg: Config, controller: str | None, gains) -> Packed:
+    """Pack config and gains for the compiled engine; ``controller`` None (no gains): the common header and
+    state alone (:class:`Packed`), for a flight whose controller is not a registered one."""
     from blfquad.control import registry
 
-    spec = registry.get(controller)
-    header = pack_header(cfg, gains.att_ref_wn, gains.att_ref_damping)
-    cp = spec.pack(header, gains, cfg)
-    cs = spec.init(cp)
+    if controller is None:
+        cp = pack_header(cfg, None, None)
+        cs = cm.init_common_state(cp, cm.S_SIZE)
+    else:
+        spec = registry.get(controller)
+        cp = spec.pack(pack_header(cfg, gains.att_ref_wn, gains.att_ref_damping), gains, cfg)
+        cs = spec.init(cp)
     # RotorPy integrates each control interval itself: plant_dt_s does not act there
     n_sub = int(round(cfg.control_dt_s / cfg.plant_dt_s)) if cfg.plant.backend == "native" else 1
     plant_dt = cfg.control_dt_s / n_sub
     n_ctrl = int(round(cfg.duration_s / cfg.control_dt_s))
     return Packed(
-        cid=registry.IDS[controller],
+        cid=None if controller is None else registry.IDS[controller],
         cp=cp,
         cs=cs,
         pp=plant_vector(cfg),

@@ -34,11 +34,11 @@ def simulate_rotorpy_controller(
     fault still applies); the log's rotor forces are their k_eta Omega^2 mapped back to eq. 2's numbering,
     phi_d/theta_d come from ``cmd_q`` when given, and the constraint monitor runs the Phi_{i,1} boundary on the
     errors as for the baselines."""
-    cfg, gains = resolve(scenario, "pid", sets, seed)
+    cfg, _ = resolve(scenario, None, sets, seed)
     if log:
         check_log_size(cfg)
     su = rotorpy_setup(cfg)
-    p = pack(su.cfg, "pid", gains)  # reference, disturbance and the monitor's boundary, as for any controller
+    p = pack(su.cfg, None, None)  # reference, disturbance and the monitor's boundary, as for any controller
     plant = RotorPyPlant(su, p.dp)
     inv_map = np.linalg.inv(allocation(su.params, su.vehicle))
     pp = vehicle(su.vehicle).pack()
@@ -62,7 +62,7 @@ def simulate_rotorpy_controller(
     summary, logarr, wall, _ = fly(plant, law, p, log)
     summary[en.R_LINK] = 0.0  # RotorPy's own controller sends its rotor speeds unquantized
     label = name or type(rp_controller).__name__
-    conf = foreign_config(su.cfg, gains, label, {"rotorpy": True})
+    conf = foreign_config(su.cfg, label, {"rotorpy": True})
     return assemble(su.cfg, label, conf, summary, logarr, 0, wall, plant.info)
 
 

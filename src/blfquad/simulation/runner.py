@@ -43,17 +43,21 @@ def _version() -> str:
 
 def resolve(
     scenario: str | Config = "paper",
-    controller: str = "ftaqc",
+    controller: str | None = "ftaqc",
     sets: list[str] | None = None,
     seed: int | None = None,
 ) -> tuple[Config, Any]:
-    """(config, gains) for a scenario and controller name; raises ConfigError on bad input."""
+    """(config, gains) for a scenario and controller name; raises ConfigError on bad input. ``controller``
+    None: a flight whose controller is not a registered one (a Python controller, a gym policy, RotorPy's own),
+    the config alone and gains None."""
     if isinstance(scenario, Config):
         cfg = scenario
         if sets:
             raise ConfigError("sets: pass overrides with a scenario name, not with a Config object")
     else:
         cfg = build_config(scenario, sets, seed)
+    if controller is None:
+        return cfg, None
     gains = controller_gains(cfg.controller, controller)
     preflight(cfg, controller, gains)
     return cfg, gains
@@ -130,7 +134,7 @@ def simulate(
     if reference is not None:
         scenario = with_reference(scenario, reference, sets, seed)
         sets = None
-    cfg, gains = resolve(scenario, controller if compiled else "pid", sets, seed)
+    cfg, gains = resolve(scenario, controller if compiled else None, sets, seed)
     if log:
         check_log_size(cfg)
     return fly_resolved(cfg, controller, gains, log)
@@ -155,8 +159,8 @@ def with_reference(scenario: str | Config, function: Any, sets: list[str] | None
 
 
 def fly_resolved(cfg: Config, controller: str | PythonController, gains: Any, log: bool = True) -> Result:
-    """:func:`simulate` after the resolution: a validated config and gains (those of ``controller``, or pid's
-    for a Python controller: its reference, disturbance and the monitor's boundary are packed as pid's)."""
+    """:func:`simulate` after the resolution: a validated config and the gains of ``controller`` (None for a
+    Python controller: the common header and state alone are packed, its link and the monitor's boundary)."""
     compiled = isinstance(controller, str)
     update = None
     if not compiled:
@@ -164,8 +168,7 @@ def fly_resolved(cfg: Config, controller: str | PythonController, gains: Any, lo
         if update is None or not hasattr(controller, "reset"):
             raise ConfigError("controller: a Python controller needs reset() and update(t, state, reference)")
     plant_of, cfg = backend(cfg)
-    # a Python controller is packed as pid: the reference, disturbance and the monitor's boundary, as for any
-    p = pack(cfg, controller if compiled else "pid", gains)
+    p = pack(cfg, controller if compiled else None, gains)
     if compiled and cfg.plant.backend == "native":
         logarr = np.zeros((p.n_ctrl if log else 0, en.L_SIZE))
         x, f = p.x0.copy(), p.f0.copy()
@@ -190,7 +193,7 @@ def fly_resolved(cfg: Config, controller: str | PythonController, gains: Any, lo
         conf = resolved_config(cfg, controller, gains)
         return assemble(cfg, controller, conf, summary, logarr, en.transmissions(summary), wall, extra)
     name = type(controller).__name__
-    conf = foreign_config(cfg, gains, name, {"python": True})
+    conf = foreign_config(cfg, name, {"python": True})
     if cfg.quantizer.enabled and cfg.quantizer.placement != "commands":
         conf["quantizer"]["placement"] = "commands"
         conf["controller"]["quantizer_note"] = (
@@ -265,9 +268,9 @@ def rotorpy_backend(needed_by: str = "plant.backend: 'rotorpy'"):
     return module
 
 
-def foreign_config(cfg: Config, gains, name: str, tag: dict) -> dict:
+def foreign_config(cfg: Config, name: str, tag: dict) -> dict:
     """The resolved config of a flight whose controller is not a registered one (a user's Python object,
     RotorPy's own controller): the controller named ``name`` and described by ``tag``."""
-    conf = resolved_config(cfg, "pid", gains)
+    conf = effective_dump(cfg)
     conf["controller"] = {"name": name, **tag}
     return conf

@@ -60,27 +60,28 @@ class RunBuilder:
         self.spec = spec
         self.base_cfg = base_cfg
         # a controller given as FILE.py:Name / module:Name: a ControllerSpec (registered here, flown compiled) or
-        # a Python controller (flown in worker processes, packed as pid like blfquad run packs it)
+        # a Python controller (flown in worker processes, with no registered controller: flown None, no gains,
+        # packed as blfquad run packs it)
         self.python: object | None = None
-        flown = spec.controller
-        if is_reference(flown):
-            got = load_controller(flown)
+        flown: str | None = spec.controller
+        if is_reference(spec.controller):
+            got = load_controller(spec.controller)
             if isinstance(got, str):
                 flown = got
             else:
-                self.python, flown = got, "pid"
+                self.python, flown = got, None
         self.controller = flown
-        self.base_gains = controller_gains(base_cfg.controller, flown)
+        self.base_gains = None if flown is None else controller_gains(base_cfg.controller, flown)
         self.vary = spec.specs
         keys = [v.key for v in self.vary]
         dup = {k for k in keys if keys.count(k) > 1}
         if dup:
             raise ConfigError(f"--vary {sorted(dup)[0]}: given more than once")
-        self.targets = [resolve_target(v.key, flown) for v in self.vary]
-        if self.python is not None:
-            for v, t in zip(self.vary, self.targets, strict=True):
-                if t.where == "gains":
+        if flown is None:
+            for v in self.vary:
+                if v.key.split(".")[0].split("[")[0] == "controller":
                     raise ConfigError(f"--vary {v.key}: a Python controller ({spec.controller}) has no gains table")
+        self.targets = [resolve_target(v.key, flown) for v in self.vary]
         self.grid = [(i, v.params) for i, v in enumerate(self.vary) if v.kind == "grid"]
         self.grid_size = math.prod(len(p) for _, p in self.grid) if self.grid else 1
         self.total = spec.runs * self.grid_size
@@ -96,14 +97,14 @@ class RunBuilder:
         self._check_effect()
         # a run's config is checked for effect on these keys only (the others act as in the base config)
         self._recheck = keys_to_recheck(base_cfg, self._varied)
-        self._gains_dump = self.base_gains.model_dump()
+        self._gains_dump = {} if self.base_gains is None else self.base_gains.model_dump()
         raw_initial = spec.raw.get("initial")
         self._initial_unset = [k for k in ("position", "euler") if k not in (raw_initial or {})]
         # the controller's preflight (ftaqc refuses a start outside its initial barriers, as blfquad run does):
         # checked per run only when a varied key can move the start, the reference, the barriers or the gains;
         # the base config once here
         self._check_barrier = False
-        if registry.get(flown).preflight is not None:
+        if flown is not None and registry.get(flown).preflight is not None:
             preflight(base_cfg, flown, self.base_gains)
             self._check_barrier = any(
                 t.where in ("top", "gains") or t.section in ("initial", "reference", "boundary", "boundary2")

@@ -129,8 +129,9 @@ def _section_model(ann: Any) -> type[BaseModel] | None:
     return None
 
 
-def resolve_target(key: str, controller: str) -> Target:
-    """The config location of a varied key; raises ConfigError for an unknown key."""
+def resolve_target(key: str, controller: str | None) -> Target:
+    """The config location of a varied key (``controller`` None: no gains, a Python controller's); raises
+    ConfigError for an unknown key."""
     m = _KEY.match(key)
     assert m is not None
     parts = m.group(1).split(".")
@@ -144,6 +145,8 @@ def resolve_target(key: str, controller: str) -> Target:
     fields = Config.model_fields
     head = parts[0]
     if head == "controller":
+        if controller is None:
+            raise ConfigError(f"--vary {key}: a controller that is not a registered one has no gains table")
         gmodel = registry.get(controller).gains
         if len(parts) == 3:
             if parts[1] not in registry.SPECS:
