@@ -1,10 +1,12 @@
 """The contract every registered controller meets (control/spec.py), and a new controller in one file.
 
 For each spec in the registry: its gains model validates its own defaults, ``pack`` puts the common header first,
-``init`` sizes a state with the common header, one compiled step from the start writes finite rotor commands, and
-a short flight of the paper preset ends ``ok`` with finite metrics. Then ``examples/pd_controller.py``, a
-controller defined in one file and registered with one line, flies through ``simulate`` like a built-in one,
-quantized and scored the same (in a subprocess, so that the registry of this process stays the built-ins')."""
+``init`` sizes a state with the common header, the parameter and state vectors have the sizes of the spec's
+layouts, one compiled step from the start writes finite rotor commands, a step writes nothing but ``out`` and
+``cs`` (and nothing outside them), and a short flight of the paper preset ends ``ok`` with finite metrics.
+Then ``examples/pd_controller.py``, a controller defined in one file and registered with one line, flies
+through ``simulate`` like a built-in one, quantized and scored the same (in a subprocess, so that the registry
+of this process stays the built-ins')."""
 
 from __future__ import annotations
 
@@ -64,6 +66,58 @@ def test_pack_init_and_one_step_from_the_start(name):
     assert np.isfinite(forces).all() and (forces > 0).all(), forces
     assert np.isfinite(out[cm.OUT_U : cm.OUT_U + 4]).all()
     assert p.x0.shape == (N_STATE,)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_parameter_and_state_sizes_are_those_of_the_specs_layouts(name):
+    spec = registry.get(name)
+    assert spec.params is not None and spec.state is not None  # every built-in declares them
+    cfg, gains = resolve("paper", name)
+    p = pack(cfg, name, gains)
+    assert p.cp.size == spec.params.end and spec.params.start >= cm.H_SIZE
+    assert p.cs.size == spec.state.end
+    assert spec.state is cm.STATE_HEADER or spec.state.start >= cm.S_SIZE
+    assert (spec.state is cm.STATE_HEADER) == (p.cs.size == cm.S_SIZE)  # only se3 has no state of its own
+    # the state holds no bench bookkeeping (issue 25): the common header is the link and the monitor
+    assert cm.S_SIZE < 400 and not any(n.startswith(("TX", "HIST", "TRANS")) for n in cm.STATE_HEADER.names)
+
+
+SENTINEL = 64  # doubles of a known pattern on either side of every array a step is given
+
+
+def _guarded(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(buffer, view): ``a`` copied into the middle of a buffer whose ends hold a sentinel pattern."""
+    buf = np.full(a.size + 2 * SENTINEL, -1.2345e300)
+    view = buf[SENTINEL : SENTINEL + a.size]
+    view[:] = a
+    return buf, view
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_a_step_writes_only_out_and_cs_and_within_them(name):
+    """200 steps along a short flight's states: meas, ref and cp come back bit for bit, and nothing is written
+    outside out and cs (the sentinels around every array stay)."""
+    cfg, gains = resolve("paper", name, ["duration_s=0.2"])
+    p = pack(cfg, name, gains)
+    flight = blfquad.simulate("paper", name, sets=["duration_s=0.2"])
+    x_of = flight.log[:, en.L_X : en.L_X + N_STATE]
+    ref_of = flight.log[:, en.L_REF : en.L_REF + REF_SIZE]
+    cid = en.CONTROLLER_IDS[name]
+    cp_buf, cp = _guarded(p.cp)
+    cs_buf, cs = _guarded(p.cs)
+    out_buf, out = _guarded(np.zeros(cm.OUT_SIZE))
+    cp_before, changed = cp_buf.copy(), np.zeros(p.cs.size, dtype=bool)
+    for k in range(x_of.shape[0]):
+        meas_buf, meas = _guarded(x_of[k])
+        ref_buf, ref = _guarded(ref_of[k])
+        meas_before, ref_before, cs_before = meas_buf.copy(), ref_buf.copy(), cs.copy()
+        en.controller_step(cid, k * cfg.control_dt_s, meas, ref, cp, cs, out)
+        assert meas_buf.tobytes() == meas_before.tobytes() and ref_buf.tobytes() == ref_before.tobytes()
+        changed |= cs != cs_before
+    assert cp_buf.tobytes() == cp_before.tobytes()
+    for buf in (cs_buf, out_buf):
+        assert (buf[:SENTINEL] == -1.2345e300).all() and (buf[-SENTINEL:] == -1.2345e300).all()
+    assert np.isfinite(out[cm.OUT_F : cm.OUT_F + 4]).all() and changed.any()
 
 
 @pytest.mark.parametrize("name", NAMES)

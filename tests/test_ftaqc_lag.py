@@ -106,13 +106,33 @@ def test_the_nominal_lag_does_not_follow_the_plant():
 
 
 def test_batch_varying_the_plant_lag_keeps_the_nominal(tmp_path):
+    """Each run flies its drawn plant lag against the preset's assumed one (nominal.motor_tau_s = 0.045): in the
+    run's result.json, and in what the controller and the plant are packed with."""
+    import csv
+    import json
+
+    from blfquad.control.ftaqc_lag import A_TAUN
+    from blfquad.plant.params import P_MOTOR_TAU
     from blfquad.simulation.batch import make_spec, run_batch
+    from blfquad.simulation.batch.drawing import RunBuilder
+    from blfquad.simulation.build import pack
 
     spec = make_spec("paper", "ftaqc-lag", 3, vary=["plant.motor_tau_s=uniform:0.005:0.06"], sets=["duration_s=1"])
-    summary = run_batch(spec, tmp_path)
+    summary = run_batch(spec, tmp_path, keep_trajectories=True, figure=False)
     assert summary["success_rate"] == 1.0
-    rows = (tmp_path / "runs.csv").read_text().splitlines()
-    assert len(rows) == 4
+    rows = list(csv.DictReader((tmp_path / "runs.csv").read_text().splitlines()))
+    assert len(rows) == 3
+    drawn = [float(r["plant.motor_tau_s"]) for r in rows]
+    assert len(set(drawn)) == 3 and all(0.005 <= v <= 0.06 for v in drawn)
+    builder = RunBuilder.from_spec(spec)
+    for i, row in enumerate(rows):
+        conf = json.loads((tmp_path / "runs" / row["run"].zfill(6) / "result.json").read_text())["config"]
+        assert conf["plant"]["motor_tau_s"] == drawn[i]
+        assert conf["nominal"]["motor_tau_s"] == 0.045  # the nominal, not the drawn plant's
+        seed, values = builder.draw(i)
+        cfg, gains = builder.config_for(values, seed)
+        p = pack(cfg, "ftaqc-lag", gains)
+        assert p.cp[A_TAUN] == 0.045 and p.pp[P_MOTOR_TAU] == drawn[i]
 
 
 def test_the_raw_error_is_monitored_beside_the_compensated_one():

@@ -14,11 +14,13 @@ from blfquad.compiled import hot
 from blfquad.control.pid import (
     CP_SIZE,
     CP_SIZE_FUZZY,
+    FUZZY_PARAMS,
     FZ_ECS,
     FZ_ES,
     FZ_KDS,
     FZ_KIS,
     FZ_KPS,
+    STATE,
     cascade_step,
     init_pid,
     pack_pid,
@@ -71,4 +73,6 @@ SPEC = ControllerSpec(
     colour="tab:blue",
     compile_s=18,
     cache=True,
+    params=FUZZY_PARAMS,
+    state=STATE,
 )

@@ -382,4 +382,6 @@ SPEC = ControllerSpec(
     barrier=True,
     compile_s=19,
     cache=True,
+    params=PARAMS,
+    state=STATE,
 )

@@ -427,4 +427,6 @@ SPEC = ControllerSpec(
     barrier=True,
     compile_s=22,
     cache=True,
+    params=PARAMS,
+    state=STATE,
 )

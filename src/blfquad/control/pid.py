@@ -196,4 +196,6 @@ SPEC = ControllerSpec(
     colour="tab:green",
     compile_s=18,
     cache=True,
+    params=PARAMS,
+    state=STATE,
 )

@@ -41,6 +41,7 @@ from blfquad.control.common import (
     OUT_URAW,
     OUT_Z1,
     S_SIZE,
+    STATE_HEADER,
     finish,
     init_common_state,
     monitor_constraints,
@@ -195,4 +196,6 @@ SPEC = ControllerSpec(
     colour="tab:orange",
     compile_s=15,
     cache=True,
+    params=PARAMS,
+    state=STATE_HEADER,  # the common header only: the law itself is static
 )

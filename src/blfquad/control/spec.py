@@ -16,6 +16,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from blfquad.layout import Layout
+
 if TYPE_CHECKING:
     from pydantic import BaseModel
 
@@ -52,6 +54,10 @@ class ControllerSpec:
     package's sources), False by default for a user's, whose source the cache key does not cover.
     ``barrier``: the controller's laws are undefined outside its barriers (its preflight checks the start).
     ``compile_s``: about how long its engine takes to compile (the line printed while it does).
+    ``params`` and ``state``: the layouts (blfquad/layout.py) of the last blocks of its parameter and state
+    vectors, so that ``cp`` has ``params.end`` doubles and ``cs`` ``state.end`` (a controller without a block of
+    its own names the common header's); optional for a user's controller, checked for the built-in ones
+    (tests/test_controller_contract.py).
     """
 
     name: str
@@ -65,6 +71,8 @@ class ControllerSpec:
     barrier: bool = False
     compile_s: float = 20.0
     cache: bool = False
+    params: Layout | None = None
+    state: Layout | None = None
 
     @property
     def ident(self) -> str:
