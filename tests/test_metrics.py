@@ -42,7 +42,7 @@ class Bench:
         self.res = en.new_summary()
         self.work = np.empty((5, N_STATE))
         self.u, self.f_cmd, self.e = np.empty(4), np.empty(4), np.empty(6)
-        self.row = np.empty(en.L_SIZE)
+        self.row = np.empty(0)  # no log
 
     def sample(self, k, x, ref, att=(0.0, 0.0), z1=None, phi1=None):
         out = np.zeros(cm.OUT_SIZE)
@@ -53,10 +53,11 @@ class Bench:
         if z1 is not None:
             out[cm.OUT_Z1 : cm.OUT_Z1 + 6] = z1
         f = np.full(4, self.hover)
-        stop = en.finish_sample(
-            k, np.array(x, dtype=np.float64), f, np.array(ref, dtype=np.float64), out, 1, DT, self.pp, self.dp,
-            50.0, self.work, self.u, self.f_cmd, self.e, self.res, self.row, False,
-        )  # fmt: skip
+        plant = (self.pp, self.dp, np.array(x, dtype=np.float64), f)
+        run = (np.empty(0), 0, 1, DT, 50.0)  # the reference table and the samples: unused here
+        ref = np.array(ref, dtype=np.float64)
+        scratch = (ref, out, np.empty(N_STATE), self.f_cmd, self.e, self.u, self.work, self.row, np.empty(0))
+        stop = en.finish_sample(k, plant, run, scratch, self.res, self.row)
         assert not stop
 
 

@@ -41,7 +41,7 @@ def advance(x, f, f_cmd, n_sub, dt, p, dp=NO_DIST, t=0.0):
     f = np.array(f, dtype=np.float64)
     work = np.empty((5, N_STATE))
     u = np.empty(4)
-    advance_plant(t, x, f, np.asarray(f_cmd, dtype=np.float64), n_sub, dt, p, dp, work, u)
+    advance_plant(t, x, f, np.asarray(f_cmd, dtype=np.float64), p, dp, (n_sub, dt), (work, u))
     return x, f
 
 

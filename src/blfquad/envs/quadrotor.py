@@ -136,7 +136,7 @@ class QuadrotorEnv(gymnasium.Env):
         self._f_cmd = np.empty(4)
         self._e = np.empty(6)
         self._e1 = np.empty(6)
-        self._row = np.empty(en.L_SIZE)
+        self._row = np.empty(0)  # no log
         self._cs = cm.init_common_state(p.cp, cm.S_SIZE)
         self._book = np.zeros(en.BK_SIZE)  # the link's bookkeeping, as the loops keep it (engine.book_link)
         self.summary = en.new_summary()
@@ -195,7 +195,7 @@ class QuadrotorEnv(gymnasium.Env):
         cm.monitor_constraints(t, e1, p.cp, self._cs, out)
         summary = self.summary
         viol0, sat0 = summary[en.R_VIOL], summary[en.R_SAT]
-        stop = en.record_sample(k, t, plant.x, ref, out, plant.limits, self._f_cmd, self._e, summary, self._row, False)
+        stop = en.record_sample(k, t, (plant.x, ref, out), plant.limits, (self._f_cmd, self._e), summary, self._row)
         info = self._constraints(out)
         info["constraint_violation"] = int(summary[en.R_VIOL] > viol0)
         info["saturated"] = bool(summary[en.R_SAT] > sat0)

@@ -36,25 +36,13 @@ def derivative(
     t: float, s: np.ndarray, u: np.ndarray, omega: float, p: np.ndarray, dp: np.ndarray, out: np.ndarray
 ) -> None:
     """Right-hand side of eq. 1 with disturbances d(t) (kind and scale in ``dp``)."""
-    d0, d1, d2, d3, d4, d5 = disturbance(t, dp)
-    derivative_d(s, u, omega, p, d0, d1, d2, d3, d4, d5, out)
+    derivative_d(s, u, omega, p, disturbance(t, dp), out)
 
 
 @hot(inline="always")
-def derivative_d(
-    s: np.ndarray,
-    u: np.ndarray,
-    omega: float,
-    p: np.ndarray,
-    d0: float,
-    d1: float,
-    d2: float,
-    d3: float,
-    d4: float,
-    d5: float,
-    out: np.ndarray,
-) -> None:
-    """Right-hand side of eq. 1 for given disturbance values d_1..d_6."""
+def derivative_d(s: np.ndarray, u: np.ndarray, omega: float, p: np.ndarray, d: tuple, out: np.ndarray) -> None:
+    """Right-hand side of eq. 1 for given disturbance values ``d = (d_1, ..., d_6)``."""
+    d0, d1, d2, d3, d4, d5 = d
     phi, theta, psi = s[X_PHI], s[X_THETA], s[X_PSI]
     vx, vy, vz = s[X_VX], s[X_VY], s[X_VZ]
     dphi, dtheta, dpsi = s[X_PHI_DOT], s[X_THETA_DOT], s[X_PSI_DOT]
@@ -97,18 +85,17 @@ def rk4_step(
     k3 = work[2]
     k4 = work[3]
     tmp = work[4]
-    a0, a1, a2, a3, a4, a5 = disturbance(t, dp)
-    b0, b1, b2, b3, b4, b5 = disturbance(t + 0.5 * dt, dp)
-    derivative_d(s, u, omega, p, a0, a1, a2, a3, a4, a5, k1)
+    d_start = disturbance(t, dp)
+    d_mid = disturbance(t + 0.5 * dt, dp)
+    derivative_d(s, u, omega, p, d_start, k1)
     for j in range(N_STATE):
         tmp[j] = s[j] + 0.5 * dt * k1[j]
-    derivative_d(tmp, u, omega, p, b0, b1, b2, b3, b4, b5, k2)
+    derivative_d(tmp, u, omega, p, d_mid, k2)
     for j in range(N_STATE):
         tmp[j] = s[j] + 0.5 * dt * k2[j]
-    derivative_d(tmp, u, omega, p, b0, b1, b2, b3, b4, b5, k3)
+    derivative_d(tmp, u, omega, p, d_mid, k3)
     for j in range(N_STATE):
         tmp[j] = s[j] + dt * k3[j]
-    a0, a1, a2, a3, a4, a5 = disturbance(t + dt, dp)
-    derivative_d(tmp, u, omega, p, a0, a1, a2, a3, a4, a5, k4)
+    derivative_d(tmp, u, omega, p, disturbance(t + dt, dp), k4)
     for j in range(N_STATE):
         s[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])

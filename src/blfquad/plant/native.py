@@ -17,18 +17,14 @@ from blfquad.plant.params import P_MOTOR_TAU
 
 @hot(inline="always")
 def advance_plant(
-    t: float,
-    x: np.ndarray,
-    f: np.ndarray,
-    f_cmd: np.ndarray,
-    n_sub: int,
-    dt: float,
-    pp: np.ndarray,
-    dp: np.ndarray,
-    work: np.ndarray,
-    u: np.ndarray,
+    t: float, x: np.ndarray, f: np.ndarray, f_cmd: np.ndarray, pp: np.ndarray, dp: np.ndarray, steps: tuple,
+    scratch: tuple,
 ) -> None:
-    """Advance the plant n_sub RK4 steps with the rotor commands held; f follows f_cmd (optional lag)."""
+    """Advance the plant (state ``x``, rotor forces ``f``; vehicle ``pp``, disturbance ``dp``) from t over
+    ``steps = (n_sub, dt)``: n_sub RK4 steps of dt with the rotor commands held; f follows f_cmd (optional lag).
+    ``scratch = (work, u)``: the RK4 stages (5, N_STATE) and the inputs (4)."""
+    n_sub, dt = steps
+    work, u = scratch
     tau = pp[P_MOTOR_TAU]
     decay = np.exp(-dt / tau) if tau > 0.0 else 0.0
     for s in range(n_sub):
@@ -63,7 +59,8 @@ class NativePlant:
 
     def advance(self, k: int, t: float, f_cmd: np.ndarray, native: object = None) -> None:
         """One control interval from t with the clipped rotor force commands ``f_cmd`` held."""
-        advance_plant(t, self.x, self.aux, f_cmd, self.n_sub, self.plant_dt, self.limits, self.dp, self._work, self._u)
+        steps, scratch = (self.n_sub, self.plant_dt), (self._work, self._u)
+        advance_plant(t, self.x, self.aux, f_cmd, self.limits, self.dp, steps, scratch)
 
     def close(self) -> None:
         """Nothing to release."""

@@ -216,22 +216,9 @@ def new_minimum_possible(d: float, phi: float, m: float) -> bool:
 
 
 @hot(forceinline=True)
-def record_sample(
-    k: int,
-    t: float,
-    x: np.ndarray,
-    ref: np.ndarray,
-    out: np.ndarray,
-    pp: np.ndarray,
-    f_cmd: np.ndarray,
-    e: np.ndarray,
-    res: np.ndarray,
-    row: np.ndarray,
-    do_log: bool,
-) -> bool:
-    """The bookkeeping of sample k at time t, for any plant: clip the rotor commands out[OUT_F:] to the limits
-    of ``pp`` into ``f_cmd``, update metrics and constraint counts, log. True means stop (a non-finite command;
-    the status is set)."""
+def clip_commands(k: int, out: np.ndarray, pp: np.ndarray, f_cmd: np.ndarray, res: np.ndarray) -> bool:
+    """Clip the rotor commands out[OUT_F:] to the rotor limits of ``pp`` into ``f_cmd`` and count the samples
+    with a clipped command (the first one and its rotor too). False when a command is not finite."""
     fmin, fmax = pp[P_FMIN], pp[P_FMAX]
     clipped = False
     finite = True
@@ -253,20 +240,31 @@ def record_sample(
             for j in range(4):
                 if f_cmd[j] != out[OUT_F + j] and res[R_SAT_ROTOR] < 0.0:
                     res[R_SAT_ROTOR] = j
-    tracking_errors(x, ref, out, e)
+    return finite
+
+
+@hot(forceinline=True)
+def count_errors(k: int, e: np.ndarray, res: np.ndarray) -> None:
+    """The running metrics of the tracking errors ``e``: their maximum and their sum of squares, from the first
+    sample of the metric window (``metrics.from_s``) on."""
+    if k < res[R_FROM_K]:
+        return
+    res[R_MSAMPLES] += 1.0
+    for i in range(6):
+        ae = abs(e[i])
+        if ae > res[R_MAXE + i]:
+            res[R_MAXE + i] = ae
+        res[R_SSE + i] += e[i] * e[i]
+
+
+@hot(forceinline=True)
+def check_constraints(k: int, x: np.ndarray, out: np.ndarray, e: np.ndarray, res: np.ndarray) -> None:
+    """The constraints at sample k (every sample counts): the least margin (Phi - |z|)/Phi and the violations
+    |z| >= Phi, of the compensated errors z the controller reports and of the raw errors of the true state (a
+    compensation signal q can keep z = e - q inside Phi while e leaves it: the constraints are on the states)."""
     viol = False
     viol_raw = False
-    counted = k >= res[R_FROM_K]  # the metric window (metrics.from_s); the constraints count every sample
-    if counted:
-        res[R_MSAMPLES] += 1.0
     for i in range(6):
-        if counted:
-            ae = abs(e[i])
-            if ae > res[R_MAXE + i]:
-                res[R_MAXE + i] = ae
-            res[R_SSE + i] += e[i] * e[i]
-        # the compensated errors z the controller sees, then the raw errors of the true state (a compensation
-        # signal q can keep z = e - q inside Phi while e leaves it: the constraints are on the states)
         e2_raw = x[X_VX + i] - out[OUT_XI + i]  # x_{i,2}: the rates follow the channels' order
         for z, phi, raw in (
             (out[OUT_Z1 + i], out[OUT_PHI1 + i], False),
@@ -293,16 +291,39 @@ def record_sample(
         res[R_VIOL] += 1.0
     if viol_raw:
         res[R_VIOL_RAW] += 1.0
-    if do_log:
-        row[L_T] = t
-        for j in range(N_STATE):
-            row[L_X + j] = x[j]
-        for j in range(REF_SIZE):
-            row[L_REF + j] = ref[j]
-        for j in range(OUT_SIZE):
-            row[L_OUT + j] = out[j]
-        for j in range(4):
-            row[L_F + j] = f_cmd[j]
+
+
+@hot(forceinline=True)
+def log_row(t: float, x: np.ndarray, ref: np.ndarray, out: np.ndarray, f_cmd: np.ndarray, row: np.ndarray) -> None:
+    """The log row of a sample (``L_*``): time, state, reference, the controller's outputs, the clipped commands."""
+    row[L_T] = t
+    for j in range(N_STATE):
+        row[L_X + j] = x[j]
+    for j in range(REF_SIZE):
+        row[L_REF + j] = ref[j]
+    for j in range(OUT_SIZE):
+        row[L_OUT + j] = out[j]
+    for j in range(4):
+        row[L_F + j] = f_cmd[j]
+
+
+@hot(forceinline=True)
+def record_sample(
+    k: int, t: float, sample: tuple, pp: np.ndarray, scratch: tuple, res: np.ndarray, row: np.ndarray
+) -> bool:
+    """The bookkeeping of sample k at time t, for any plant: ``sample = (x, ref, out)`` the true state, the
+    reference and the controller's outputs; clip the rotor commands to the limits of ``pp`` into ``f_cmd``
+    (:func:`clip_commands`), the tracking errors into ``e`` (``scratch = (f_cmd, e)``), the metrics and the
+    constraints, and the log ``row`` (an empty one: no log). True means stop (a non-finite command; the status
+    is set)."""
+    x, ref, out = sample
+    f_cmd, e = scratch
+    finite = clip_commands(k, out, pp, f_cmd, res)
+    tracking_errors(x, ref, out, e)
+    count_errors(k, e, res)
+    check_constraints(k, x, out, e, res)
+    if row.shape[0] > 0:
+        log_row(t, x, ref, out, f_cmd, row)
     res[R_SAMPLES] = k + 1
     if not finite:
         res[R_STATUS] = STATUS_DIVERGED
@@ -334,32 +355,17 @@ def check_divergence(k: int, x: np.ndarray, box: float, res: np.ndarray) -> bool
 
 
 @hot(forceinline=True)
-def finish_sample(
-    k: int,
-    x: np.ndarray,
-    f: np.ndarray,
-    ref: np.ndarray,
-    out: np.ndarray,
-    n_sub: int,
-    plant_dt: float,
-    pp: np.ndarray,
-    dp: np.ndarray,
-    box: float,
-    work: np.ndarray,
-    u: np.ndarray,
-    f_cmd: np.ndarray,
-    e: np.ndarray,
-    res: np.ndarray,
-    row: np.ndarray,
-    do_log: bool,
-) -> bool:
-    """Everything after the controller at sample k: the bookkeeping (:func:`record_sample`), then advance the
-    plant over one control interval and check divergence (:func:`check_divergence`). True means stop."""
-    h = plant_dt * n_sub
-    t = k * h
-    if record_sample(k, t, x, ref, out, pp, f_cmd, e, res, row, do_log):
+def finish_sample(k: int, plant: tuple, run: tuple, scratch: tuple, res: np.ndarray, row: np.ndarray) -> bool:
+    """Everything after the controller at sample k (``plant``, ``run`` and ``scratch`` as :func:`_fly` has
+    them): the bookkeeping (:func:`record_sample`), then advance the plant over one control interval and check
+    divergence (:func:`check_divergence`). True means stop."""
+    pp, dp, x, f = plant
+    n_sub, plant_dt, box = run[2], run[3], run[4]
+    ref, out, _, f_cmd, e, u, work, _, _ = scratch
+    t = k * (plant_dt * n_sub)
+    if record_sample(k, t, (x, ref, out), pp, (f_cmd, e), res, row):
         return True
-    advance_plant(t, x, f, f_cmd, n_sub, plant_dt, pp, dp, work, u)
+    advance_plant(t, x, f, f_cmd, pp, dp, (n_sub, plant_dt), (work, u))
     return check_divergence(k, x, box, res)
 
 
@@ -451,7 +457,7 @@ def _fly(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np.ndarray
         _step(t, meas, ref, cp, cs, out)
         book_link(cs, book)
         row = log[k] if do_log else dummy
-        if finish_sample(k, x, f, ref, out, n_sub, plant_dt, pp, dp, box, work, u, f_cmd, e, res, row, do_log):
+        if finish_sample(k, plant, run, scratch, res, row):
             break
     end_summary(cp, book, res)
     if res[R_STATUS] == STATUS_OK and res[R_VIOL] > 0.0:
@@ -474,7 +480,7 @@ def _closed_loop(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np
         np.empty(6),
         np.empty(4),
         np.empty((5, N_STATE)),
-        np.empty(L_SIZE),
+        np.empty(0),  # the log row of a flight without a log
         np.zeros(BK_SIZE),
     )
     _fly(ctrl, plant, run, log, res, scratch)
@@ -561,13 +567,15 @@ def run_closed_loop(cid: int, ctrl: tuple, plant: tuple, run: tuple, log: np.nda
 
 @hot()
 def _plant_steps(
-    x: np.ndarray, f: np.ndarray, f_cmd: np.ndarray, n_ctrl: int, n_sub: int, plant_dt: float, pp: np.ndarray,
-    dp: np.ndarray, work: np.ndarray, u: np.ndarray,
+    x: np.ndarray, f: np.ndarray, f_cmd: np.ndarray, n_ctrl: int, steps: tuple, pp: np.ndarray, dp: np.ndarray,
+    scratch: tuple,
 ) -> None:
-    """:func:`plant_loop`'s loop, without reference counting like the engines' (blfquad/compiled.py)."""
+    """:func:`plant_loop`'s loop, without reference counting like the engines' (blfquad/compiled.py); ``steps``
+    and ``scratch`` as :func:`~blfquad.plant.native.advance_plant` takes them."""
+    n_sub, plant_dt = steps
     h = plant_dt * n_sub
     for k in range(n_ctrl):
-        advance_plant(k * h, x, f, f_cmd, n_sub, plant_dt, pp, dp, work, u)
+        advance_plant(k * h, x, f, f_cmd, pp, dp, steps, scratch)
 
 
 @njit(cache=True, error_model="numpy")
@@ -575,4 +583,4 @@ def plant_loop(
     x: np.ndarray, f: np.ndarray, n_ctrl: int, n_sub: int, plant_dt: float, pp: np.ndarray, dp: np.ndarray
 ) -> None:
     """The plant alone for n_ctrl control intervals with rotor forces held (the benchmark's floor)."""
-    _plant_steps(x, f, f.copy(), n_ctrl, n_sub, plant_dt, pp, dp, np.empty((5, N_STATE)), np.empty(4))
+    _plant_steps(x, f, f.copy(), n_ctrl, (n_sub, plant_dt), pp, dp, (np.empty((5, N_STATE)), np.empty(4)))

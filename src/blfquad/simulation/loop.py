@@ -172,7 +172,7 @@ def fly(plant: Plant, law: ControlLaw, p: Packed, log: bool) -> tuple[np.ndarray
     meas = np.empty(N_STATE)
     f_cmd = np.empty(4)
     e = np.empty(6)
-    dummy = np.empty(en.L_SIZE)
+    no_row = np.empty(0)  # the log row of a flight without a log
     book = np.zeros(en.BK_SIZE)
     sp = p.pp[P_SENS : P_SENS + SP_SIZE].copy()
     seed_sensor(sp)
@@ -193,8 +193,8 @@ def fly(plant: Plant, law: ControlLaw, p: Packed, log: bool) -> tuple[np.ndarray
                 failure = str(exc)
                 break
             en.book_link(p.cs, book)
-            row = logarr[k] if log else dummy
-            if en.record_sample(k, t, plant.x, ref, out, plant.limits, f_cmd, e, summary, row, log):
+            row = logarr[k] if log else no_row
+            if en.record_sample(k, t, (plant.x, ref, out), plant.limits, (f_cmd, e), summary, row):
                 break
             plant.advance(k, t, f_cmd, native)
             if en.check_divergence(k, plant.x, p.box, summary):
