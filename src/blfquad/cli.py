@@ -1,4 +1,5 @@
-"""The command line: ``blfquad run``, ``list``, ``show``, ``reproduce``, ``batch``, ``crosscheck`` (docs/cli.md).
+"""The command line: ``blfquad run``, ``list``, ``show``, ``reproduce``, ``batch``, ``crosscheck``, ``ablate``
+(docs/cli.md).
 
 Exit status: 0 when a run finished (whatever its status says; with ``run --strict``: 1 when it is not ``ok``), 2 for
 bad input, with one line naming the key, option or path and what is allowed, never a traceback nor a framed box.
@@ -420,12 +421,16 @@ def batch(
             highlight=False,
         )
         raise typer.Exit(130 if "Ctrl-C" in exc.reason else 1) from None
-    m = summary["metrics"]
-    tab = Table(title=f"{spec.scenario} / {spec.controller}: {summary['runs']} runs (mean, p95, worst)")
+    print_batch_summary(f"{spec.scenario} / {spec.controller}", summary, out_dir)
+
+
+def print_batch_summary(title: str, summary: dict, out_dir: Path) -> None:
+    """A finished batch on the console: the metrics' mean, p95 and worst, the success rate and speed, the files."""
+    tab = Table(title=f"{title}: {summary['runs']} runs (mean, p95, worst)")
     tab.add_column("metric")
     for col in ("mean", "p95", "worst"):
         tab.add_column(col, justify="right")
-    for name, st in m.items():
+    for name, st in summary["metrics"].items():
         if st["n"]:
             tab.add_row(name, *(f"{st[c]:.4g}" for c in ("mean", "p95", "worst")))
     console.print(tab)

@@ -220,7 +220,7 @@ def as_controller(
     stock = vehicle if named and _same(params, rb.vehicle_params(vehicle)) else None
     if check_rate:
         require_rate(name, rate_hz, stock)
-    return RotorPyController(name, cfg, gains, params, veh, rate_hz, check_rate, stock)
+    return RotorPyController(name, cfg, gains, params, veh, rate_hz, check_rate=check_rate, stock=stock)
 
 
 def _same(a: Any, b: Any) -> bool:
@@ -255,6 +255,7 @@ class RotorPyController:
         params: dict,
         veh: VehicleConfig,
         rate_hz: float,
+        *,
         check_rate: bool = True,
         stock: str | None = None,
     ) -> None:

@@ -95,6 +95,7 @@ _NPIECES = 16  # sub-intervals for the Bernstein lower bound of the transition q
 
 
 def boundary_params(
+    *,
     kind: str = "adjustable",
     Tc: float = 3.0,
     mu0: float = 0.8,

@@ -126,6 +126,10 @@ def rbf_basis_2d(
         out[j] = base * p * const[j]
 
 
+# 16 positional parameters, on purpose: this is the hot loop's innermost composite, inlined by numba into
+# ftaqc's channel (rbf_estimate), and its offsets are plain ints so that one compiled body serves any layout of
+# cp and cs (numba folds the caller's constants in); a tuple of them would be one more aggregate numba types and
+# copies on every inlining, for no reader's gain (its only caller names every argument's role).
 @hot(inline="always")
 def rbf_fused(
     cp: np.ndarray,

@@ -57,6 +57,7 @@ import json
 import os
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -129,46 +130,87 @@ def run_batch(
         )
     client, own_client = connect(scheduler) if scheduler is not None else (None, False)
     try:
-        return _run_batch(
-            spec,
-            builder,
-            out,
-            client,
-            workers,
-            resume,
-            keep_trajectories,
-            chunk_size,
-            progress,
-            on_chunk,
-            figure,
-            t_start,
-        )
+        options = _Options(client, workers, resume, keep_trajectories, chunk_size, progress, on_chunk, figure, t_start)
+        return _run_batch(spec, builder, out, options)
     finally:
         if own_client:
             client.close()
 
 
-def _run_batch(
-    spec: BatchSpec,
-    builder: RunBuilder,
-    out: Path,
-    scheduler: Any,
-    workers: int | None,
-    resume: bool,
-    keep_trajectories: bool,
-    chunk_size: int,
-    progress: Callable[[int, int], None] | None,
-    on_chunk: Callable[[int], None] | None,
-    figure: bool,
-    t_start: float,
-) -> dict:
-    """run_batch's body, with the Dask client (or None) open."""
+@dataclass(frozen=True)
+class _Options:
+    """How :func:`run_batch` flies a batch: its keyword arguments (``scheduler`` the Dask client or None), and
+    when it started."""
+
+    scheduler: Any
+    workers: int | None
+    resume: bool
+    keep_trajectories: bool
+    chunk_size: int
+    progress: Callable[[int, int], None] | None
+    on_chunk: Callable[[int], None] | None
+    figure: bool
+    t_start: float
+
+
+@dataclass
+class _Progress:
+    """What the flown chunks added up to: runs done, packing and flying seconds, why the batch stopped early."""
+
+    n_done: int
+    pack_s: float = 0.0
+    fly_s: float = 0.0
+    compile_s: float = 0.0
+    interrupted: str | None = None
+
+
+def _run_batch(spec: BatchSpec, builder: RunBuilder, out: Path, opts: _Options) -> dict:
+    """run_batch's body, with the Dask client (or None) open: the files prepared (or resumed), the missing chunks
+    flown and streamed to runs.csv, then summary.json and the figure."""
+    csv_path, sum_path = out / "runs.csv", out / "summary.json"
+    done, prior_wall = _prepare_files(spec, builder, out, opts.resume)
+    state = _Progress(int(done.sum()))
+    base_doc = {"status": "running", "batch": spec.record(), "runs": builder.total, "runs_done": state.n_done}
+    atomic_write(sum_path, (json.dumps({**base_doc, "wall_time_s": prior_wall}, indent=2) + "\n").encode())
+    chunks = missing_chunks(done, opts.chunk_size)
+    failures: list[str] = []
+    if opts.progress:
+        opts.progress(state.n_done, builder.total)
+    in_processes = needs_processes(builder)
+    traj = out if opts.keep_trajectories else None
+    source = _chunk_source(spec, builder, done, chunks, traj, opts, failures, in_processes)
+    try:
+        if opts.scheduler is None and chunks and not opts.keep_trajectories and not in_processes:
+            # once, before the clock of the first chunk (also in wall_time_s)
+            state.compile_s = compile_kernels(builder.controller)
+        _stream(source, csv_path, builder.total, opts, state)
+    except KeyboardInterrupt:
+        state.interrupted = "interrupted (Ctrl-C)"
+    wall = prior_wall + (time.perf_counter() - opts.t_start)
+    complete = state.interrupted is None and not failures and state.n_done == builder.total
+    if complete:
+        sort_runs(csv_path)
+    summary = _final_summary(spec, builder, csv_path, opts, state, wall, complete, in_processes)
+    if failures:
+        summary["failures"] = failures[:20]
+    atomic_write(sum_path, (json.dumps(summary, indent=2) + "\n").encode())
+    if opts.figure:
+        write_figure(csv_path, out / "distributions.png", title=f"{spec.scenario} / {spec.controller}")
+    if not complete:
+        n_failed = len(failures)
+        reason = state.interrupted or f"{n_failed} chunk(s) failed ({failures[0] if failures else 'runs missing'})"
+        raise BatchInterrupted(summary, reason)
+    return summary
+
+
+def _prepare_files(spec: BatchSpec, builder: RunBuilder, out: Path, resume: bool) -> tuple[np.ndarray, float]:
+    """(the runs already done, their wall time [s]): with ``resume``, those of runs.csv after checking that the
+    stored batch is this one (ConfigError if not); else a fresh runs.csv with its header (refusing to overwrite
+    an unfinished batch)."""
     columns = header(builder.vary)
     record = spec.record()
     csv_path, sum_path = out / "runs.csv", out / "summary.json"
     previous = _read_summary(sum_path)
-    prior_wall = 0.0
-    done = np.zeros(builder.total, dtype=bool)
     if resume and previous is not None and csv_path.exists():
         stored = previous.get("batch") or {}
         for name in SPEC_FIELDS:
@@ -178,88 +220,89 @@ def _run_batch(
                     f"now {record[name]!r}); use another --out or drop --resume"
                 )
         done, _ = scan_runs(csv_path, columns, builder.total)
-        prior_wall = float(previous.get("wall_time_s") or 0.0)
-    else:
-        if not resume and previous is not None and previous.get("status") != "complete" and csv_path.exists():
-            raise ConfigError(
-                f"--out {out}: holds an unfinished batch ({previous.get('runs_done', '?')} of "
-                f"{previous.get('runs', '?')} runs); pass --resume to complete it, or choose another --out"
-            )
-        out.mkdir(parents=True, exist_ok=True)
-        for stale in ("distributions.png",):
-            (out / stale).unlink(missing_ok=True)
-        atomic_write(csv_path, rows_text([columns]).encode())
-    n_done = int(done.sum())
-    base_doc = {"status": "running", "batch": record, "runs": builder.total, "runs_done": n_done}
-    atomic_write(sum_path, (json.dumps({**base_doc, "wall_time_s": prior_wall}, indent=2) + "\n").encode())
-    chunks = missing_chunks(done, chunk_size)
-    traj = out if keep_trajectories else None
-    failures: list[str] = []
-    pack_s = fly_s = 0.0
-    compile_s = 0.0
-    if progress:
-        progress(n_done, builder.total)
-    interrupted = None
-    in_processes = needs_processes(builder)
+        return done, float(previous.get("wall_time_s") or 0.0)
+    if not resume and previous is not None and previous.get("status") != "complete" and csv_path.exists():
+        raise ConfigError(
+            f"--out {out}: holds an unfinished batch ({previous.get('runs_done', '?')} of "
+            f"{previous.get('runs', '?')} runs); pass --resume to complete it, or choose another --out"
+        )
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in ("distributions.png",):
+        (out / stale).unlink(missing_ok=True)
+    atomic_write(csv_path, rows_text([columns]).encode())
+    return np.zeros(builder.total, dtype=bool), 0.0
+
+
+def _chunk_source(
+    spec: BatchSpec,
+    builder: RunBuilder,
+    done: np.ndarray,
+    chunks: list,
+    traj: Path | None,
+    opts: _Options,
+    failures: list[str],
+    in_processes: bool,
+) -> Any:
+    """The flown chunks as they finish (ChunkResult): from worker processes, this machine's threads or the Dask
+    cluster (whose lost chunks go to ``failures``); ``traj`` the folder of the kept trajectories, or None."""
     if in_processes:
-        _, source = process_chunks(spec, done, chunk_size, workers)
-    elif scheduler is None:
-        source = _local_chunks(builder, chunks, workers, traj)
-    else:
-        # run_chunk as this module holds it when the batch starts (a test may stand in for it)
-        source = _dask_chunks(run_chunk, spec, chunks, workers, traj, scheduler, failures)
-    try:
-        if scheduler is None and chunks and not keep_trajectories and not in_processes:
-            # once, before the clock of the first chunk (also in wall_time_s)
-            compile_s = compile_kernels(builder.controller)
-        with contextlib.closing(source), csv_path.open("a", newline="") as fh:
-            for result in source:
-                fh.write(result.text)
-                fh.flush()
-                os.fsync(fh.fileno())
-                n_done += int(result.indices.size)
-                pack_s += result.pack_s
-                fly_s += result.fly_s
-                if progress:
-                    progress(n_done, builder.total)
-                if on_chunk:
-                    on_chunk(n_done)
-    except KeyboardInterrupt:
-        interrupted = "interrupted (Ctrl-C)"
-    wall = prior_wall + (time.perf_counter() - t_start)
-    complete = interrupted is None and not failures and n_done == builder.total
-    if complete:
-        sort_runs(csv_path)
+        _, source = process_chunks(spec, done, opts.chunk_size, opts.workers)
+        return source
+    if opts.scheduler is None:
+        return _local_chunks(builder, chunks, opts.workers, traj)
+    # run_chunk as this module holds it when the batch starts (a test may stand in for it)
+    return _dask_chunks(run_chunk, spec, chunks, opts.workers, traj, opts.scheduler, failures)
+
+
+def _stream(source: Any, csv_path: Path, total: int, opts: _Options, state: _Progress) -> None:
+    """Append every finished chunk's rows to runs.csv (flushed and synced: what is there survives a crash) and
+    add it up in ``state``; ``progress`` and ``on_chunk`` after each chunk."""
+    with contextlib.closing(source), csv_path.open("a", newline="") as fh:
+        for result in source:
+            fh.write(result.text)
+            fh.flush()
+            os.fsync(fh.fileno())
+            state.n_done += int(result.indices.size)
+            state.pack_s += result.pack_s
+            state.fly_s += result.fly_s
+            if opts.progress:
+                opts.progress(state.n_done, total)
+            if opts.on_chunk:
+                opts.on_chunk(state.n_done)
+
+
+def _final_summary(
+    spec: BatchSpec,
+    builder: RunBuilder,
+    csv_path: Path,
+    opts: _Options,
+    state: _Progress,
+    wall: float,
+    complete: bool,
+    in_processes: bool,
+) -> dict:
+    """summary.json's document: the statistics of runs.csv, the wall time and how the batch was flown."""
     doc = summarize(csv_path, builder.total)
-    summary = {
+    return {
         "version": __version__,
         "status": "complete" if complete else "interrupted",
         **doc,
         "wall_time_s": wall,
         "drone_steps_per_s": doc["drone_steps"] / wall if wall > 0 else None,
         "execution": {
-            "scheduler": None if scheduler is None else _scheduler_name(scheduler),
-            "workers": workers or (None if scheduler is not None else numba.config.NUMBA_NUM_THREADS),
+            "scheduler": None if opts.scheduler is None else _scheduler_name(opts.scheduler),
+            "workers": opts.workers or (None if opts.scheduler is not None else numba.config.NUMBA_NUM_THREADS),
             "processes": in_processes,
-            "chunk_size": chunk_size,
-            "compile_s": compile_s,
-            "pack_s": pack_s,
-            "fly_s": fly_s,
+            "chunk_size": opts.chunk_size,
+            "compile_s": state.compile_s,
+            "pack_s": state.pack_s,
+            "fly_s": state.fly_s,
             "threading_layer": _threading_layer(),
         },
-        "batch": record,
+        "batch": spec.record(),
         "grid_size": builder.grid_size,
-        "files": ["runs.csv", "summary.json"] + (["distributions.png"] if figure else []),
+        "files": ["runs.csv", "summary.json"] + (["distributions.png"] if opts.figure else []),
     }
-    if failures:
-        summary["failures"] = failures[:20]
-    atomic_write(sum_path, (json.dumps(summary, indent=2) + "\n").encode())
-    if figure:
-        write_figure(csv_path, out / "distributions.png", title=f"{spec.scenario} / {spec.controller}")
-    if not complete:
-        reason = interrupted or f"{len(failures)} chunk(s) failed ({failures[0] if failures else 'runs missing'})"
-        raise BatchInterrupted(summary, reason)
-    return summary
 
 
 def _scheduler_name(scheduler: Any) -> str:
