@@ -79,6 +79,18 @@ from blfquad.scenarios.schema import ASSUMED_KEYS, Config, NominalConfig, Vehicl
 from blfquad.simulation.build import pack
 from blfquad.simulation.engine import controller_step
 from blfquad.simulation.runner import resolve
+from blfquad.vectors import (
+    REF_AX,
+    REF_AZ,
+    REF_PSI,
+    REF_PSI_DDOT,
+    REF_PSI_DOT,
+    REF_VX,
+    REF_VZ,
+    REF_X,
+    REF_Z,
+    X_PSI,
+)
 
 MEASURED_RATES_HZ = (100.0, 200.0, 500.0, 1000.0)
 """The control rates scripts/rotorpy_adapter_rates.py flies."""
@@ -137,12 +149,12 @@ def require_rate(name: str, rate_hz: float, vehicle: str | None = None, what: st
 def reference_vector(flat_output: dict, out: np.ndarray | None = None) -> np.ndarray:
     """blfquad's 12-vector reference (scenarios/reference.py) from RotorPy's ``flat_output``."""
     ref = np.zeros(REF_SIZE) if out is None else out
-    ref[0:3] = flat_output["x"]
-    ref[3:6] = flat_output.get("x_dot", 0.0)
-    ref[6:9] = flat_output.get("x_ddot", 0.0)
-    ref[9] = float(flat_output.get("yaw", 0.0))
-    ref[10] = float(flat_output.get("yaw_dot", 0.0))
-    ref[11] = float(flat_output.get("yaw_ddot", 0.0))
+    ref[REF_X : REF_Z + 1] = flat_output["x"]
+    ref[REF_VX : REF_VZ + 1] = flat_output.get("x_dot", 0.0)
+    ref[REF_AX : REF_AZ + 1] = flat_output.get("x_ddot", 0.0)
+    ref[REF_PSI] = float(flat_output.get("yaw", 0.0))
+    ref[REF_PSI_DOT] = float(flat_output.get("yaw_dot", 0.0))
+    ref[REF_PSI_DDOT] = float(flat_output.get("yaw_ddot", 0.0))
     return ref
 
 
@@ -303,11 +315,11 @@ class RotorPyController:
         k_due = math.floor(t * self.rate_hz + _TOL)
         first = self._next_k is None
         if first:
-            self._psi = ref[9]
+            self._psi = ref[REF_PSI]
             self._next_k = k_due
         x = self._x
         rb.blf_state(state, self._psi, x)
-        self._psi = x[5]
+        self._psi = x[X_PSI]
         n = k_due - self._next_k + 1
         if first and self._spec.preflight is not None:
             self._preflight(x, ref)
@@ -352,16 +364,18 @@ class RotorPyController:
         thrusts = self._amap @ f
         speeds = np.sign(thrusts) * np.sqrt(np.abs(thrusts) / self._k_eta)
         tm = self._f_to_tm @ thrusts
-        phd, thd, phdd, thdd = out[cm.OUT_ATT : cm.OUT_ATT + 4]
-        psi_d, psi_d_dot = ref[9], ref[10]
-        cmd_v = out[cm.OUT_XI : cm.OUT_XI + 3].copy() if self._spec.barrier else ref[3:6].copy()
+        att = out[cm.OUT_ATT : cm.OUT_ATT + cm.ATT_SIZE]
+        phi_d, theta_d = att[cm.ATT_PHI], att[cm.ATT_THETA]
+        phi_d_dot, theta_d_dot = att[cm.ATT_PHI_DOT], att[cm.ATT_THETA_DOT]
+        psi_d, psi_d_dot = ref[REF_PSI], ref[REF_PSI_DOT]
+        cmd_v = out[cm.OUT_XI : cm.OUT_XI + 3].copy() if self._spec.barrier else ref[REF_VX : REF_VZ + 1].copy()
         return {
             "cmd_motor_speeds": speeds,
             "cmd_motor_thrusts": thrusts,
             "cmd_thrust": float(tm[0]),
             "cmd_moment": tm[1:4].copy(),
-            "cmd_q": np.array(euler_to_quat(phd, thd, psi_d)),
-            "cmd_w": np.array(body_rates(phd, thd, phdd, thdd, psi_d_dot)),
+            "cmd_q": np.array(euler_to_quat(phi_d, theta_d, psi_d)),
+            "cmd_w": np.array(body_rates(phi_d, theta_d, phi_d_dot, theta_d_dot, psi_d_dot)),
             "cmd_v": cmd_v,
             "cmd_acc": out[cm.OUT_UQ : cm.OUT_UQ + 3].copy(),
         }

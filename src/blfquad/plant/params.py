@@ -9,7 +9,7 @@ a_1..a_11 "unknown". A plant needs values, so they are derived here from physica
 * a_5 = J_r/J_xx, a_8 = -J_r/J_yy  (rotor gyroscopic effect, J_r the rotor + propeller inertia);
 * a_6, a_9, a_11 = rotational drag coefficient / J  (aerodynamic friction torque -c_r * rate, c_r in N m s/rad).
 
-The packed parameter vector (``PLANT_*`` indices) is what the compiled engine reads.
+The packed parameter vector (``P_*`` indices) is what the compiled engine reads.
 """
 
 from __future__ import annotations

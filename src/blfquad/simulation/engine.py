@@ -10,39 +10,25 @@ violations (|z_{i,1}| >= Phi_{i,1} or |z_{i,2}| >= Phi_{i,2}), and checks diverg
 |phi| or |theta| >= 90 degrees, or the position leaving the box. Nothing allocates per step; the log is optional
 (a 0-row array turns it off).
 
-**One compiled engine per controller.** The loop is written once (:func:`_closed_loop`, a plain Python function
-that calls a placeholder ``_step``); :func:`closed_loop` makes a copy of it per built-in controller with ``_step``
-bound to that controller's compiled step and its own name (``run_closed_loop_ftaqc``), and compiles that copy
-with ``cache=True``. So a run compiles its own controller only, and numba caches each controller's engine in its
-own files (numba names a cache file after the function's qualified name). Passing the step as an argument would
-also specialise the loop per controller, but numba (0.68) keys the cache of a function that takes a dispatcher
-argument on the dispatcher object of the process: every new process misses the cache, compiles again and adds
-one more file (numba issue 9237). The first compilation of an engine prints one line to stderr
-(:func:`announce_compile`); a cached one prints nothing.
+**One compiled engine per controller.** The loop is written once (:func:`_fly`, a plain Python function that
+calls a placeholder ``_step``); :func:`closed_loop` makes a copy of it per registered controller with ``_step``
+bound to that controller's compiled step and its own name (``fly_ftaqc``, ``run_closed_loop_ftaqc``), compiled
+with ``cache=True``: a run compiles its own controller only, and numba caches each engine in its own files. The
+first compilation of an engine prints one line to stderr (:func:`announce_compile`).
 
-**No reference counting.** Everything the loop runs per step is ``@hot`` (blfquad/compiled.py: compiled
-without numba's reference counting: ftaqc's step 1,651 ns with it, 654 without); so is the loop itself,
-:func:`_fly`. :func:`_closed_loop`, the engine's entry, allocates the loop's work arrays once a flight and calls
-it. A user's step left at numba's default (it may allocate) gets a loop that counts references, as before.
+**The hot path counts no references and inlines by rule.** Everything the loop runs per step is ``@hot``
+(blfquad/compiled.py), without numba's reference counting; :func:`_closed_loop`, the engine's entry, allocates the
+loop's work arrays once a flight. Composites (the stages of control/common.py, ``pid_axis``, ftaqc's channel
+steps, the RK4 step, the measurement, :func:`record_sample`'s steps, :func:`finish_sample`, ftaqc-lag's parts)
+are ``forceinline=True``: compiled once, cached, and inlined by LLVM (the same operations in the same order, so
+bit-identical results); small leaves (quantizer and boundary fast paths, filters, the RBF block,
+:func:`~blfquad.plant.native.advance_plant`) are ``inline="always"``; the out-of-line slow paths set
+``forceinline=False`` explicitly. A channel or axis index is passed as ``np.int64`` (a literal would compile a
+function once per value). Why, with the measurements: docs/performance.md ("The engine's design, measured").
 
-**Inlining and compile time.** Numba's own inlining (``inline="always"``) copies the callee's IR into the caller
-and types it again there, at a cost that grows with the square of the function (numba deep-copies the callee's
-whole variable scope for every block), so nesting inlined composites made the engine take minutes to compile.
-The composites (the stages of control/common.py, ``pid_axis``, ``ftaqc_channel``, the RK4 step, the
-measurement, the reference, :func:`record_sample` and :func:`finish_sample`, ftaqc-lag's parts) are
-``forceinline=True`` instead: compiled once as their own function, cached, shared by the engines, and inlined by
-LLVM (the same floating-point operations in the same order: the results are bit-identical,
-tests/test_engines.py). The small hot-path leaves (quantizer and boundary fast paths, filters, the RBF block,
-:func:`advance_plant` inside :func:`finish_sample`) stay inlined by numba. Measured (benchmarks/bench_blocks.py,
-bench_closed_loop.py; docs/performance.md): with ``ftaqc_channel`` and :func:`finish_sample` left to LLVM, the
-cold compile of ftaqc's engine is 18 s instead of 36 s and pid's 18 s instead of 23-26 s, for 1-2 % of ftaqc's
-step (without reference counting numba's own inlining no longer pays as it did: 10 % before). A jitted function
-called with an int literal is compiled once per value (``pid_axis(0, ...)``, ``pid_axis(1, ...)``): ``pid_axis``
-and ``ftaqc_channel`` take their index as ``np.int64``, and ``ftaqc_channel``'s last argument is always passed
-(an omitted default is a second signature). Numba hands
-an unset ``forceinline`` down from the caller being compiled, so the out-of-line slow paths
-(``quantizer_update``, ``boundary_update``) set ``forceinline=False``: else the machine code would depend on
-which engine compiled them first.
+The engine owns the bench's bookkeeping of the link (``BK_*``: transmissions and the histogram of the levels
+sent, per quantizer slot), booked after each step from what the step noted in ``cs[S_SENT:]``
+(:func:`book_link`); the controller's state holds what the controller needs.
 """
 
 from __future__ import annotations
