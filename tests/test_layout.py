@@ -73,3 +73,40 @@ def test_the_common_header_the_output_the_log_and_the_summary_are_layouts():
         for name in names:
             getattr(module, name).check(vars(module))
     assert common.HEADER.sizes["VEH"] == common.P_SIZE and engine.LOG.sizes["OUT"] == common.OUT_SIZE
+
+
+def _package_layouts() -> dict[str, Layout]:
+    """Every Layout a module of the package declares (by module.name), the CLI's entry point aside."""
+    import importlib
+    import pkgutil
+
+    import blfquad
+
+    found: dict[int, tuple[str, Layout]] = {}
+    for info in pkgutil.walk_packages(blfquad.__path__, "blfquad."):
+        if info.name.endswith("__main__"):
+            continue  # the CLI would run
+        try:
+            mod = importlib.import_module(info.name)
+        except ImportError:  # an optional extra (RotorPy, gymnasium, dask) that is not installed
+            continue
+        for name, value in vars(mod).items():
+            if isinstance(value, Layout):
+                found.setdefault(id(value), (f"{info.name}.{name}", value))
+    return dict(found.values())
+
+
+def test_every_layout_field_of_the_package_has_its_unit():
+    """A field's description names its unit in brackets after a space: [s], [m/s^2], [1] for a pure number or a
+    flag, [FP_* units] for a nested block (issue 25)."""
+    import re
+
+    layouts = _package_layouts()
+    assert {"blfquad.vectors.STATE", "blfquad.vectors.REFERENCE", "blfquad.simulation.engine.BOOK"} <= set(layouts)
+    missing = [
+        f"{where}: {lay.prefix}{n} ({lay.descriptions[n]!r})"
+        for where, lay in layouts.items()
+        for n in lay.names
+        if not re.search(r"(^|\s)\[[^\]]+\]", lay.descriptions[n])
+    ]
+    assert not missing, missing

@@ -27,7 +27,7 @@ PARAMS = Layout(
     "FP_",
     0,
     [
-        ("A00", 1, "A_d[0, 0] = d xi+ / d xi [1], A_d = expm(A h)"),
+        ("A00", 1, "A_d[0, 0] = d xi+ / d xi, A_d = expm(A h) [1]"),
         ("A01", 1, "A_d[0, 1] = d xi+ / d xi_dot [s]"),
         ("A10", 1, "A_d[1, 0] = d xi_dot+ / d xi [1/s]"),
         ("A11", 1, "A_d[1, 1] = d xi_dot+ / d xi_dot [1]"),

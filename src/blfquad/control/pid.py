@@ -70,10 +70,10 @@ PARAMS = Layout(
     "C_",
     H_SIZE,
     [
-        ("KP", 6, "6 proportional gains (x, y, z, phi, theta, psi)"),
-        ("KI", 6, "6 integral gains"),
-        ("KD", 6, "6 derivative gains"),
-        ("ILIM", 1, "integrator clamp"),
+        ("KP", 6, "6 proportional gains (x, y, z, phi, theta, psi) [1/s^2]"),
+        ("KI", 6, "6 integral gains [1/s^3]"),
+        ("KD", 6, "6 derivative gains [1/s]"),
+        ("ILIM", 1, "integrator clamp [m s, or rad s]"),
     ],
     size="CP_SIZE",
 )
@@ -84,11 +84,11 @@ FUZZY_PARAMS = Layout(
     "FZ_",
     CP_SIZE,
     [
-        ("KPS", 6, "6 scales of the fuzzy correction of kp"),
-        ("KIS", 6, "of ki"),
-        ("KDS", 6, "of kd"),
+        ("KPS", 6, "6 scales of the fuzzy correction of kp [kp's unit]"),
+        ("KIS", 6, "of ki [ki's unit]"),
+        ("KDS", 6, "of kd [kd's unit]"),
         ("ES", 6, "quantization factor of e into the universe [-3, 3]"),
-        ("ECS", 6, "quantization factor of e-dot"),
+        ("ECS", 6, "quantization factor of e-dot [s per channel unit]"),
     ],
     size="CP_SIZE_FUZZY",
 )
@@ -100,9 +100,9 @@ STATE = Layout(
     "I_",
     S_SIZE,
     [
-        ("INT", 6, "6 integrators"),
-        ("DK", 3, "scratch for the fuzzy gain corrections"),
-        ("FW", SCRATCH_SIZE, "scratch of the fuzzy inference"),
+        ("INT", 6, "6 integrators of e [m s, then rad s]"),
+        ("DK", 3, "scratch for the fuzzy gain corrections [1]"),
+        ("FW", SCRATCH_SIZE, "scratch of the fuzzy inference [1]"),
     ],
     size="CS_SIZE",
 )

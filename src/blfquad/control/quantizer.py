@@ -64,8 +64,8 @@ STATE = Layout(
     "QS_",
     0,
     [
-        ("CODE", 1, "output code: 0 dead zone, 2n-1 -> u_n, 2n -> u_n (1 + delta)"),
-        ("OUT", 1, "last output Q(u), signed"),
+        ("CODE", 1, "output code: 0 dead zone, 2n-1 -> u_n, 2n -> u_n (1 + delta) [1]"),
+        ("OUT", 1, "last output Q(u), signed [the slot's unit]"),
     ],
     size="QS_SIZE",
 )
@@ -78,12 +78,12 @@ TABLE = Layout(
     "QT_",
     0,
     [
-        ("OK", 1, "1: the table below holds for this rho and u_min; 0: none (every value computed)"),
-        ("LOG_RHO", 1, "log(rho)"),
-        ("LOG_UMIN", 1, "log(u_min)"),
-        ("LOG_1PD", 1, "log(1 + delta)"),
-        ("N", 1, "levels tabulated"),
-        ("LEVELS", TABLE_LEVELS, "u_n = rho^(1-n) u_min, n = 1..N, as _level computes them"),
+        ("OK", 1, "1: the table below holds for this rho and u_min; 0: none (every value computed) [1]"),
+        ("LOG_RHO", 1, "log(rho) [1]"),
+        ("LOG_UMIN", 1, "log(u_min) [log of the slot's unit]"),
+        ("LOG_1PD", 1, "log(1 + delta) [1]"),
+        ("N", 1, "levels tabulated [1]"),
+        ("LEVELS", TABLE_LEVELS, "u_n = rho^(1-n) u_min, n = 1..N, as _level computes them [the slot's unit]"),
     ],
     size="QT_SIZE",
 )
