@@ -60,6 +60,7 @@ from blfquad.control.common import (
 from blfquad.control.spec import ControllerSpec, Start
 from blfquad.errors import ConfigError
 from blfquad.layout import Layout
+from blfquad.plant.mixing import inputs_of_forces
 from blfquad.plant.params import P_B, P_FMAX, P_FMIN, P_JXX, P_JYY, P_JZZ, P_K, P_L, P_M
 from blfquad.scenarios.fields import NonNeg, NonNegVec6, PosFloat, PosVec6
 from blfquad.vectors import (
@@ -271,8 +272,11 @@ def actuator_lead(k: int, v: float, cp: np.ndarray, cs: np.ndarray) -> tuple[flo
 @hot(forceinline=True)
 def update_actuator_model(cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """Advance the models a of the delivered inputs one step towards what was transmitted (out[OUT_U:], after the
-    quantizer and the thrust clamp), optionally clipped rotor by rotor to the nominal limits (eq. 2 and its
-    inverse with the nominal vehicle, as plant/mixing.py; exact ZOH of the first-order model)."""
+    quantizer and the thrust clamp), optionally clipped rotor by rotor to the nominal limits (eq. 2's inverse,
+    then eq. 2 itself, plant/mixing.py ``inputs_of_forces``, with the nominal vehicle; exact ZOH of the
+    first-order model). The inverse stays written here: it divides J_zz U_4 by b/k where the plant's
+    ``inputs_to_forces`` multiplies by k and divides by b, which rounds differently, and sharing it would change
+    ftaqc-lag's flights (not bit-identical)."""
     if cp[A_TAUN] == 0.0:
         return
     u1, u2, u3, u4 = out[OUT_U], out[OUT_U + 1], out[OUT_U + 2], out[OUT_U + 3]
@@ -286,10 +290,7 @@ def update_actuator_model(cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> No
         f2 = min(max(0.25 * (s + a - b - c), fmin), fmax)
         f3 = min(max(0.25 * (s - a - b + c), fmin), fmax)
         f4 = min(max(0.25 * (s - a + b - c), fmin), fmax)
-        u1 = (f1 + f2 + f3 + f4) / m
-        u2 = arm * (f1 + f2 - f3 - f4) / jx
-        u3 = arm * (f1 - f2 - f3 + f4) / jy
-        u4 = ratio * (f1 - f2 + f3 - f4) / jz
+        u1, u2, u3, u4 = inputs_of_forces(f1, f2, f3, f4, cp, v)
     ea = cp[A_EA]
     cs[B_A] = u1 + (cs[B_A] - u1) * ea
     cs[B_A + 1] = u2 + (cs[B_A + 1] - u2) * ea

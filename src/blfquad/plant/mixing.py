@@ -20,13 +20,23 @@ from blfquad.plant.params import P_B, P_FAULT_EFF, P_FAULT_ROTOR, P_FAULT_T, P_J
 
 
 @hot(inline="always")
+def inputs_of_forces(
+    f1: float, f2: float, f3: float, f4: float, p: np.ndarray, o: int
+) -> tuple[float, float, float, float]:
+    """Eq. 2, written once: rotor forces f_1..f_4 [N] -> (U_1, U_2, U_3, U_4) with the vehicle packed at
+    ``p[o:]`` (plant/params.py ``P_*``)."""
+    tau = p[o + P_B] / p[o + P_K]
+    u1 = (f1 + f2 + f3 + f4) / p[o + P_M]
+    u2 = p[o + P_L] * (f1 + f2 - f3 - f4) / p[o + P_JXX]
+    u3 = p[o + P_L] * (f1 - f2 - f3 + f4) / p[o + P_JYY]
+    u4 = tau * (f1 - f2 + f3 - f4) / p[o + P_JZZ]
+    return u1, u2, u3, u4
+
+
+@hot(inline="always")
 def forces_to_inputs(f: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
-    """Eq. 2: rotor forces f[4] -> out[4] = (U_1, U_2, U_3, U_4)."""
-    tau = p[P_B] / p[P_K]
-    out[0] = (f[0] + f[1] + f[2] + f[3]) / p[P_M]
-    out[1] = p[P_L] * (f[0] + f[1] - f[2] - f[3]) / p[P_JXX]
-    out[2] = p[P_L] * (f[0] - f[1] - f[2] + f[3]) / p[P_JYY]
-    out[3] = tau * (f[0] - f[1] + f[2] - f[3]) / p[P_JZZ]
+    """Eq. 2: rotor forces f[4] -> out[4] = (U_1, U_2, U_3, U_4) (:func:`inputs_of_forces`)."""
+    out[0], out[1], out[2], out[3] = inputs_of_forces(f[0], f[1], f[2], f[3], p, 0)
 
 
 @hot(inline="always")
