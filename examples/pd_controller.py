@@ -23,17 +23,44 @@ from blfquad.control.common import (
     init_common_state,
     monitor_constraints,
     position_stage,
+    tracking_error_e1,
 )
 from blfquad.control.registry import register
 from blfquad.control.spec import ControllerSpec
 from blfquad.layout import Layout
 from blfquad.scenarios.fields import PosFloat, PosVec6, Strict
+from blfquad.vectors import (  # the named 12-vectors: meas (and the state) X_*, ref REF_*
+    REF_AX,
+    REF_AY,
+    REF_AZ,
+    REF_PSI,
+    REF_PSI_DDOT,
+    REF_PSI_DOT,
+    REF_VX,
+    REF_VY,
+    REF_VZ,
+    REF_X,
+    REF_Y,
+    REF_Z,
+    X_PHI,
+    X_PHI_DOT,
+    X_PSI,
+    X_PSI_DOT,
+    X_THETA,
+    X_THETA_DOT,
+    X_VX,
+    X_VY,
+    X_VZ,
+    X_X,
+    X_Y,
+    X_Z,
+)
 
 # the parameter block after the common header, declared once (blfquad/layout.py): its offsets follow from it
 PARAMS = Layout(
     "",
     H_SIZE,
-    [("KP", 6, "proportional gains (x, y, z, phi, theta, psi)"), ("KD", 6, "derivative gains")],
+    [("KP", 6, "proportional gains (x, y, z, phi, theta, psi) [1/s^2]"), ("KD", 6, "derivative gains [1/s]")],
     size="CP_SIZE",
 )
 KP, KD, CP_SIZE = PARAMS.offsets()
@@ -62,17 +89,19 @@ def init(cp: np.ndarray) -> np.ndarray:
 # either (numba refuses to compile an allocation here). Not cached: numba's cache would not see blfquad change.
 @njit(error_model="numpy", _nrt=False)
 def step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
-    ux = ref[6] + cp[KP] * (ref[0] - meas[0]) + cp[KD] * (ref[3] - meas[6])
-    uy = ref[7] + cp[KP + 1] * (ref[1] - meas[1]) + cp[KD + 1] * (ref[4] - meas[7])
-    uz = ref[8] + cp[KP + 2] * (ref[2] - meas[2]) + cp[KD + 2] * (ref[5] - meas[8]) + cp[H_G]
-    u1, phd, thd, phdd, thdd, phddd, thddd = position_stage(ux, uy, uz, ref[9], cp, cs, out)
-    u4 = phddd + cp[KP + 3] * (phd - meas[3]) + cp[KD + 3] * (phdd - meas[9])
-    u5 = thddd + cp[KP + 4] * (thd - meas[4]) + cp[KD + 4] * (thdd - meas[10])
-    u6 = ref[11] + cp[KP + 5] * (ref[9] - meas[5]) + cp[KD + 5] * (ref[10] - meas[11])
+    ux = ref[REF_AX] + cp[KP] * (ref[REF_X] - meas[X_X]) + cp[KD] * (ref[REF_VX] - meas[X_VX])
+    uy = ref[REF_AY] + cp[KP + 1] * (ref[REF_Y] - meas[X_Y]) + cp[KD + 1] * (ref[REF_VY] - meas[X_VY])
+    uz = ref[REF_AZ] + cp[KP + 2] * (ref[REF_Z] - meas[X_Z]) + cp[KD + 2] * (ref[REF_VZ] - meas[X_VZ]) + cp[H_G]
+    u1, phi_d, theta_d, phi_d_dot, theta_d_dot, phi_d_ddot, theta_d_ddot = position_stage(
+        ux, uy, uz, ref[REF_PSI], cp, cs, out
+    )
+    u4 = phi_d_ddot + cp[KP + 3] * (phi_d - meas[X_PHI]) + cp[KD + 3] * (phi_d_dot - meas[X_PHI_DOT])
+    u5 = theta_d_ddot + cp[KP + 4] * (theta_d - meas[X_THETA]) + cp[KD + 4] * (theta_d_dot - meas[X_THETA_DOT])
+    e_psi, e_psi_dot = ref[REF_PSI] - meas[X_PSI], ref[REF_PSI_DOT] - meas[X_PSI_DOT]
+    u6 = ref[REF_PSI_DDOT] + cp[KP + 5] * e_psi + cp[KD + 5] * e_psi_dot
     attitude_stage(u1, u4, u5, u6, cp, cs, out)
     e1 = out[OUT_Z1 : OUT_Z1 + 6]
-    e1[0], e1[1], e1[2] = meas[0] - ref[0], meas[1] - ref[1], meas[2] - ref[2]
-    e1[3], e1[4], e1[5] = meas[3] - phd, meas[4] - thd, meas[5] - ref[9]
+    tracking_error_e1(meas, ref, phi_d, theta_d, e1)  # e_{i,1} against the references (eq. 18)
     monitor_constraints(t, e1, cp, cs, out)
 
 
