@@ -86,6 +86,7 @@ from blfquad.control.common import (
 from blfquad.control.spec import ControllerSpec, Start
 from blfquad.errors import ConfigError
 from blfquad.layout import Layout
+from blfquad.plant.mixing import inputs_of_forces
 from blfquad.plant.params import P_B, P_FMAX, P_FMIN, P_JXX, P_JYY, P_JZZ, P_K, P_L, P_M
 from blfquad.scenarios.fields import NonNeg, NonNegVec6, PosFloat, PosVec6
 from blfquad.vectors import (
@@ -118,15 +119,15 @@ PARAMS = Layout(
     ft.CP_SIZE,
     [
         ("TAUN", 1, "assumed rotor lag tau_n [s] (0: no actuator step)"),
-        ("EA", 1, "exp(-h / tau_n): exact update of the actuator model over a step"),
+        ("EA", 1, "exp(-h / tau_n): exact update of the actuator model over a step [1]"),
         ("K3", 1, "k_3 [1/s]"),
-        ("Q2C", 1, "1: compensate the actuator filter in q_2 (eq. 25 pattern)"),
-        ("SATM", 1, "1: clip the actuator model to the nominal rotor limits"),
-        ("ND", 1, "predictor horizon in control steps (0: none)"),
+        ("Q2C", 1, "1: compensate the actuator filter in q_2 (eq. 25 pattern) [1]"),
+        ("SATM", 1, "1: clip the actuator model to the nominal rotor limits [1]"),
+        ("ND", 1, "predictor horizon in control steps (0: none) [control steps]"),
         ("AG", 1, "start-up governor's acceleration budget a_g [m/s^2] (0: no governor)"),
         ("TMIN", 1, "its shortest duration [s]"),
         ("TMAX", 1, "its longest duration [s] (Phi_{i,1} shrinks meanwhile; eq. 8 decides on |z_1| + |o|)"),
-        ("FP", 4 * FP_SIZE, "4 actuator command filters (U_1, u_4, u_5, u_6), FP_SIZE each"),
+        ("FP", 4 * FP_SIZE, "4 actuator command filters (U_1, u_4, u_5, u_6), FP_SIZE each [FP_* units]"),
         ("WRATE", 6, "6 x rate-loop bandwidth omega_i of item 4's delta_i rule [rad/s] (0: eq. 37's delta_i)"),
         ("DMAX", 6, "6 caps of that delta_i (the residual of eq. 41) [1]"),
         ("KHMAX", 1, "item 7: the largest slope K of eq. 37 times the control step, K h [1] (0: no floor)"),
@@ -148,14 +149,14 @@ STATE = Layout(
     "B_",
     ft.CS_SIZE,
     [
-        ("A", 4, "4 actuator models a (U_1, U_2, U_3, U_4 as delivered)"),
-        ("FS", 4 * FS_SIZE, "4 actuator filter states"),
-        ("INIT", 1, "0 until the first sample"),
-        ("RING", 3 * MAX_DELAY_STEPS, "MAX_DELAY_STEPS x 3 commanded accelerations"),
-        ("HEAD", 1, "next ring slot"),
+        ("A", 4, "4 actuator models a (U_1, U_2, U_3, U_4 as delivered) [m/s^2, then rad/s^2]"),
+        ("FS", 4 * FS_SIZE, "4 actuator filter states [FS_* units]"),
+        ("INIT", 1, "0 until the first sample [1]"),
+        ("RING", 3 * MAX_DELAY_STEPS, "MAX_DELAY_STEPS x 3 commanded accelerations [m/s^2]"),
+        ("HEAD", 1, "next ring slot [1]"),
         ("PM_POS", 3, "scratch: the predicted position [m]"),
         ("PM_VEL", 3, "scratch: the predicted velocity [m/s]"),
-        ("GOV", 18, "3 x 6 coefficients of the governor's offset polynomial o_j(s), s = t / T_g"),
+        ("GOV", 18, "3 x 6 coefficients of the governor's offset polynomial o_j(s), s = t / T_g [m]"),
         ("TG", 1, "the governor's duration T_g, sized at the first sample [s]"),
         ("BIAS", 6, "item 9: the bias estimates b_i [channel units]"),
     ],
@@ -390,8 +391,11 @@ def actuator_lead(k: int, v: float, cp: np.ndarray, cs: np.ndarray) -> tuple[flo
 @hot(forceinline=True)
 def update_actuator_model(cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """Advance the models a of the delivered inputs one step towards what was transmitted (out[OUT_U:], after the
-    quantizer and the thrust clamp), optionally clipped rotor by rotor to the nominal limits (eq. 2 and its
-    inverse with the nominal vehicle, as plant/mixing.py; exact ZOH of the first-order model)."""
+    quantizer and the thrust clamp), optionally clipped rotor by rotor to the nominal limits (eq. 2's inverse,
+    then eq. 2 itself, plant/mixing.py ``inputs_of_forces``, with the nominal vehicle; exact ZOH of the
+    first-order model). The inverse stays written here: it divides J_zz U_4 by b/k where the plant's
+    ``inputs_to_forces`` multiplies by k and divides by b, which rounds differently, and sharing it would change
+    ftaqc-lag's flights (not bit-identical)."""
     if cp[A_TAUN] == 0.0:
         return
     u1, u2, u3, u4 = out[OUT_U], out[OUT_U + 1], out[OUT_U + 2], out[OUT_U + 3]
@@ -405,10 +409,7 @@ def update_actuator_model(cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> No
         f2 = min(max(0.25 * (s + a - b - c), fmin), fmax)
         f3 = min(max(0.25 * (s - a - b + c), fmin), fmax)
         f4 = min(max(0.25 * (s - a + b - c), fmin), fmax)
-        u1 = (f1 + f2 + f3 + f4) / m
-        u2 = arm * (f1 + f2 - f3 - f4) / jx
-        u3 = arm * (f1 - f2 - f3 + f4) / jy
-        u4 = ratio * (f1 - f2 + f3 - f4) / jz
+        u1, u2, u3, u4 = inputs_of_forces(f1, f2, f3, f4, cp, v)
     ea = cp[A_EA]
     cs[B_A] = u1 + (cs[B_A] - u1) * ea
     cs[B_A + 1] = u2 + (cs[B_A + 1] - u2) * ea
@@ -566,4 +567,6 @@ SPEC = ControllerSpec(
     barrier=True,
     compile_s=22,
     cache=True,
+    params=PARAMS,
+    state=STATE,
 )

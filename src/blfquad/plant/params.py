@@ -9,7 +9,7 @@ a_1..a_11 "unknown". A plant needs values, so they are derived here from physica
 * a_5 = J_r/J_xx, a_8 = -J_r/J_yy  (rotor gyroscopic effect, J_r the rotor + propeller inertia);
 * a_6, a_9, a_11 = rotational drag coefficient / J  (aerodynamic friction torque -c_r * rate, c_r in N m s/rad).
 
-The packed parameter vector (``PLANT_*`` indices) is what the compiled engine reads.
+The packed parameter vector (``P_*`` indices) is what the compiled engine reads.
 """
 
 from __future__ import annotations
@@ -32,17 +32,17 @@ PARAMS = Layout(
         ("K", 1, "thrust coefficient k [N s^2/rad^2], f = k Omega^2"),
         ("B", 1, "rotor drag (torque) coefficient [N m s^2/rad^2] (Table 1's tau)"),
         ("JXX", 1, "inertia about body x [kg m^2]"),
-        ("JYY", 1, "about body y"),
-        ("JZZ", 1, "about body z"),
+        ("JYY", 1, "about body y [kg m^2]"),
+        ("JZZ", 1, "about body z [kg m^2]"),
         ("JR", 1, "rotor inertia [kg m^2]"),
-        ("A1", 11, "the drag and gyroscopic coefficients a_1 .. a_11 of eq. 1"),
+        ("A1", 11, "the drag and gyroscopic coefficients a_1 .. a_11 of eq. 1 [1/s]"),
         ("FMIN", 1, "per-rotor thrust limits [N]: the lower"),
-        ("FMAX", 1, "the upper"),
+        ("FMAX", 1, "the upper [N]"),
         ("MOTOR_TAU", 1, "first-order motor (thrust) lag time constant [s]; 0 = ideal"),
-        ("FAULT_ROTOR", 1, "rotor (1..4) that loses effectiveness; 0 = none"),
+        ("FAULT_ROTOR", 1, "rotor (1..4) that loses effectiveness; 0 = none [1]"),
         ("FAULT_T", 1, "when [s]"),
-        ("FAULT_EFF", 1, "fraction of its thrust it still produces"),
-        ("SENS", 8, "sensor parameters (plant/sensing.py SP_*, SP_SIZE of them: tests/test_layout.py)"),
+        ("FAULT_EFF", 1, "fraction of its thrust it still produces [1]"),
+        ("SENS", 8, "sensor parameters (plant/sensing.py SP_*, SP_SIZE of them: tests/test_layout.py) [SP_* units]"),
     ],
     size="P_SIZE",
 )

@@ -43,7 +43,7 @@ ACTUATION = Layout(
     0,
     [
         ("FROM_K", 1, "first control sample counted [sample index]"),
-        ("N", 1, "samples counted"),
+        ("N", 1, "samples counted [1]"),
         ("H", 1, "control step [s]"),
         ("FPREV", 4, "the previous sample's rotor commands [N]"),
         ("TV", 1, "sum over counted samples and rotors of |f_j,k - f_j,k-1| [N]"),

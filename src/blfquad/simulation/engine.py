@@ -10,39 +10,25 @@ violations (|z_{i,1}| >= Phi_{i,1} or |z_{i,2}| >= Phi_{i,2}), and checks diverg
 |phi| or |theta| >= 90 degrees, or the position leaving the box. Nothing allocates per step; the log is optional
 (a 0-row array turns it off).
 
-**One compiled engine per controller.** The loop is written once (:func:`_closed_loop`, a plain Python function
-that calls a placeholder ``_step``); :func:`closed_loop` makes a copy of it per built-in controller with ``_step``
-bound to that controller's compiled step and its own name (``run_closed_loop_ftaqc``), and compiles that copy
-with ``cache=True``. So a run compiles its own controller only, and numba caches each controller's engine in its
-own files (numba names a cache file after the function's qualified name). Passing the step as an argument would
-also specialise the loop per controller, but numba (0.68) keys the cache of a function that takes a dispatcher
-argument on the dispatcher object of the process: every new process misses the cache, compiles again and adds
-one more file (numba issue 9237). The first compilation of an engine prints one line to stderr
-(:func:`announce_compile`); a cached one prints nothing.
+**One compiled engine per controller.** The loop is written once (:func:`_fly`, a plain Python function that
+calls a placeholder ``_step``); :func:`closed_loop` makes a copy of it per registered controller with ``_step``
+bound to that controller's compiled step and its own name (``fly_ftaqc``, ``run_closed_loop_ftaqc``), compiled
+with ``cache=True``: a run compiles its own controller only, and numba caches each engine in its own files. The
+first compilation of an engine prints one line to stderr (:func:`announce_compile`).
 
-**No reference counting.** Everything the loop runs per step is ``@hot`` (blfquad/compiled.py: compiled
-without numba's reference counting: ftaqc's step 1,651 ns with it, 654 without); so is the loop itself,
-:func:`_fly`. :func:`_closed_loop`, the engine's entry, allocates the loop's work arrays once a flight and calls
-it. A user's step left at numba's default (it may allocate) gets a loop that counts references, as before.
+**The hot path counts no references and inlines by rule.** Everything the loop runs per step is ``@hot``
+(blfquad/compiled.py), without numba's reference counting; :func:`_closed_loop`, the engine's entry, allocates the
+loop's work arrays once a flight. Composites (the stages of control/common.py, ``pid_axis``, ftaqc's channel
+steps, the RK4 step, the measurement, :func:`record_sample`'s steps, :func:`finish_sample`, ftaqc-lag's parts)
+are ``forceinline=True``: compiled once, cached, and inlined by LLVM (the same operations in the same order, so
+bit-identical results); small leaves (quantizer and boundary fast paths, filters, the RBF block,
+:func:`~blfquad.plant.native.advance_plant`) are ``inline="always"``; the out-of-line slow paths set
+``forceinline=False`` explicitly. A channel or axis index is passed as ``np.int64`` (a literal would compile a
+function once per value). Why, with the measurements: docs/performance.md ("The engine's design, measured").
 
-**Inlining and compile time.** Numba's own inlining (``inline="always"``) copies the callee's IR into the caller
-and types it again there, at a cost that grows with the square of the function (numba deep-copies the callee's
-whole variable scope for every block), so nesting inlined composites made the engine take minutes to compile.
-The composites (the stages of control/common.py, ``pid_axis``, ``ftaqc_channel``, the RK4 step, the
-measurement, the reference, :func:`record_sample` and :func:`finish_sample`, ftaqc-lag's parts) are
-``forceinline=True`` instead: compiled once as their own function, cached, shared by the engines, and inlined by
-LLVM (the same floating-point operations in the same order: the results are bit-identical,
-tests/test_engines.py). The small hot-path leaves (quantizer and boundary fast paths, filters, the RBF block,
-:func:`advance_plant` inside :func:`finish_sample`) stay inlined by numba. Measured (benchmarks/bench_blocks.py,
-bench_closed_loop.py; docs/performance.md): with ``ftaqc_channel`` and :func:`finish_sample` left to LLVM, the
-cold compile of ftaqc's engine is 18 s instead of 36 s and pid's 18 s instead of 23-26 s, for 1-2 % of ftaqc's
-step (without reference counting numba's own inlining no longer pays as it did: 10 % before). A jitted function
-called with an int literal is compiled once per value (``pid_axis(0, ...)``, ``pid_axis(1, ...)``): ``pid_axis``
-and ``ftaqc_channel`` take their index as ``np.int64``, and ``ftaqc_channel``'s last argument is always passed
-(an omitted default is a second signature). Numba hands
-an unset ``forceinline`` down from the caller being compiled, so the out-of-line slow paths
-(``quantizer_update``, ``boundary_update``) set ``forceinline=False``: else the machine code would depend on
-which engine compiled them first.
+The engine owns the bench's bookkeeping of the link (``BK_*``: transmissions and the histogram of the levels
+sent, per quantizer slot), booked after each step from what the step noted in ``cs[S_SENT:]``
+(:func:`book_link`); the controller's state holds what the controller needs.
 """
 
 from __future__ import annotations
@@ -106,11 +92,11 @@ LOG = Layout(
     "L_",
     0,
     [
-        ("T", 1, ""),
-        ("X", N_STATE, ""),
-        ("REF", REF_SIZE, ""),
-        ("OUT", OUT_SIZE, ""),
-        ("F", 4, ""),
+        ("T", 1, "time t_k of the sample [s]"),
+        ("X", N_STATE, "the true state, X_* (blfquad/vectors.py) [X_* units]"),
+        ("REF", REF_SIZE, "the reference, REF_* (blfquad/vectors.py) [REF_* units]"),
+        ("OUT", OUT_SIZE, "the controller's outputs, OUT_* (control/common.py) [OUT_* units]"),
+        ("F", 4, "4 rotor force commands, clipped to the rotor limits [N]"),
     ],
     size="L_SIZE",
 )
@@ -124,29 +110,30 @@ SUMMARY = Layout(
     "R_",
     0,
     [
-        ("STATUS", 1, ""),
-        ("STATUS_K", 1, "sample index of the divergence (or -1)"),
-        ("WHY", 1, ""),
-        ("FIRST_VIOL_K", 1, "first violating sample (or -1)"),
-        ("VIOL", 1, "number of violating samples"),
-        ("VIOL_CH", 1, "channel (0..5) of the first violation, -1 if none"),
-        ("MIN_MARGIN", 1, "min over samples and channels of (Phi - |z|)/Phi"),
-        ("SAMPLES", 1, "samples flown"),
-        ("SAT", 1, "samples with a rotor command clipped by the rotor limits"),
-        ("MAXE", 6, "6 max |e|"),
-        ("SSE", 6, "6 sums of e^2"),
-        ("SAT_K", 1, "first sample with a rotor command clipped (or -1)"),
-        ("SAT_ROTOR", 1, "which rotor (0..3) was clipped first (or -1)"),
-        ("MIN_MARGIN_RAW", 1, "min (Phi - |e|)/Phi over the raw errors of the true state: e_{i,1}, x_{i,2} - xi_i"),
-        ("VIOL_RAW", 1, "samples where a raw error is outside its barrier"),
-        ("FROM_K", 1, "the first sample the running metrics (R_MAXE, R_SSE) count: cp[H_FROM_K] (metrics.from_s)"),
-        ("MSAMPLES", 1, "the samples they counted (the RMSVTE's denominator)"),
-        ("LINK", 1, "1 when the quantizer was on (the link figures apply), else 0"),
-        ("LINK_CH", 1, "channels on the link: 6 (placement channels: u_1..u_6) or 4 (commands, or no quantizer)"),
-        ("TX", 6, "6 transmissions per quantizer slot"),
-        ("LEVELS", 6, "6 distinct levels transmitted per slot (signed; codes beyond +-HIST_HALF share a bin)"),
+        ("STATUS", 1, "STATUS_OK, STATUS_DIVERGED, STATUS_VIOLATED or STATUS_CONTROLLER_ERROR [1]"),
+        ("STATUS_K", 1, "sample index of the divergence (or -1) [control samples]"),
+        ("WHY", 1, "why it diverged: WHY_NONE, WHY_NONFINITE, WHY_TILT or WHY_BOX [1]"),
+        ("FIRST_VIOL_K", 1, "first violating sample (or -1) [control samples]"),
+        ("VIOL", 1, "number of violating samples [samples]"),
+        ("VIOL_CH", 1, "channel (0..5) of the first violation, -1 if none [1]"),
+        ("MIN_MARGIN", 1, "min over samples and channels of (Phi - |z|)/Phi [1]"),
+        ("SAMPLES", 1, "samples flown [samples]"),
+        ("SAT", 1, "samples with a rotor command clipped by the rotor limits [samples]"),
+        ("MAXE", 6, "6 max |e| [m, then rad]"),
+        ("SSE", 6, "6 sums of e^2 [m^2, then rad^2]"),
+        ("SAT_K", 1, "first sample with a rotor command clipped (or -1) [control samples]"),
+        ("SAT_ROTOR", 1, "which rotor (0..3) was clipped first (or -1) [1]"),
+        ("MIN_MARGIN_RAW", 1, "min (Phi - |e|)/Phi over the raw errors of the true state: e_{i,1}, x_{i,2} - xi_i [1]"),
+        ("VIOL_RAW", 1, "samples where a raw error is outside its barrier [samples]"),
+        ("FROM_K", 1, "the first sample the running metrics (R_MAXE, R_SSE) count: cp[H_FROM_K] (metrics.from_s) "
+         "[control samples]"),
+        ("MSAMPLES", 1, "the samples they counted (the RMSVTE's denominator) [samples]"),
+        ("LINK", 1, "1 when the quantizer was on (the link figures apply), else 0 [1]"),
+        ("LINK_CH", 1, "channels on the link: 6 (placement channels: u_1..u_6) or 4 (commands, or no quantizer) [1]"),
+        ("TX", 6, "6 transmissions per quantizer slot [1]"),
+        ("LEVELS", 6, "6 distinct levels transmitted per slot (signed; codes beyond +-HIST_HALF share a bin) [1]"),
         ("ENTROPY", 6, "6 entropies [bits] of the transmitted levels per slot (their empirical distribution)"),
-        ("ACT", AC_SIZE, "the actuation accumulators (simulation/actuation.py ACTUATION)"),
+        ("ACT", AC_SIZE, "the actuation accumulators (simulation/actuation.py ACTUATION) [AC_* units]"),
     ],
     size="R_SIZE",
 )
@@ -221,22 +208,9 @@ def new_minimum_possible(d: float, phi: float, m: float) -> bool:
 
 
 @hot(forceinline=True)
-def record_sample(
-    k: int,
-    t: float,
-    x: np.ndarray,
-    ref: np.ndarray,
-    out: np.ndarray,
-    pp: np.ndarray,
-    f_cmd: np.ndarray,
-    e: np.ndarray,
-    res: np.ndarray,
-    row: np.ndarray,
-    do_log: bool,
-) -> bool:
-    """The bookkeeping of sample k at time t, for any plant: clip the rotor commands out[OUT_F:] to the limits
-    of ``pp`` into ``f_cmd``, update metrics and constraint counts, log. True means stop (a non-finite command;
-    the status is set)."""
+def clip_commands(k: int, out: np.ndarray, pp: np.ndarray, f_cmd: np.ndarray, res: np.ndarray) -> bool:
+    """Clip the rotor commands out[OUT_F:] to the rotor limits of ``pp`` into ``f_cmd`` and count the samples
+    with a clipped command (the first one and its rotor too). False when a command is not finite."""
     fmin, fmax = pp[P_FMIN], pp[P_FMAX]
     clipped = False
     finite = True
@@ -259,20 +233,31 @@ def record_sample(
             for j in range(4):
                 if f_cmd[j] != out[OUT_F + j] and res[R_SAT_ROTOR] < 0.0:
                     res[R_SAT_ROTOR] = j
-    tracking_errors(x, ref, out, e)
+    return finite
+
+
+@hot(forceinline=True)
+def count_errors(k: int, e: np.ndarray, res: np.ndarray) -> None:
+    """The running metrics of the tracking errors ``e``: their maximum and their sum of squares, from the first
+    sample of the metric window (``metrics.from_s``) on."""
+    if k < res[R_FROM_K]:
+        return
+    res[R_MSAMPLES] += 1.0
+    for i in range(6):
+        ae = abs(e[i])
+        if ae > res[R_MAXE + i]:
+            res[R_MAXE + i] = ae
+        res[R_SSE + i] += e[i] * e[i]
+
+
+@hot(forceinline=True)
+def check_constraints(k: int, x: np.ndarray, out: np.ndarray, e: np.ndarray, res: np.ndarray) -> None:
+    """The constraints at sample k (every sample counts): the least margin (Phi - |z|)/Phi and the violations
+    |z| >= Phi, of the compensated errors z the controller reports and of the raw errors of the true state (a
+    compensation signal q can keep z = e - q inside Phi while e leaves it: the constraints are on the states)."""
     viol = False
     viol_raw = False
-    counted = k >= res[R_FROM_K]  # the metric window (metrics.from_s); the constraints count every sample
-    if counted:
-        res[R_MSAMPLES] += 1.0
     for i in range(6):
-        if counted:
-            ae = abs(e[i])
-            if ae > res[R_MAXE + i]:
-                res[R_MAXE + i] = ae
-            res[R_SSE + i] += e[i] * e[i]
-        # the compensated errors z the controller sees, then the raw errors of the true state (a compensation
-        # signal q can keep z = e - q inside Phi while e leaves it: the constraints are on the states)
         e2_raw = x[X_VX + i] - out[OUT_XI + i]  # x_{i,2}: the rates follow the channels' order
         for z, phi, raw in (
             (out[OUT_Z1 + i], out[OUT_PHI1 + i], False),
@@ -299,16 +284,39 @@ def record_sample(
         res[R_VIOL] += 1.0
     if viol_raw:
         res[R_VIOL_RAW] += 1.0
-    if do_log:
-        row[L_T] = t
-        for j in range(N_STATE):
-            row[L_X + j] = x[j]
-        for j in range(REF_SIZE):
-            row[L_REF + j] = ref[j]
-        for j in range(OUT_SIZE):
-            row[L_OUT + j] = out[j]
-        for j in range(4):
-            row[L_F + j] = f_cmd[j]
+
+
+@hot(forceinline=True)
+def log_row(t: float, x: np.ndarray, ref: np.ndarray, out: np.ndarray, f_cmd: np.ndarray, row: np.ndarray) -> None:
+    """The log row of a sample (``L_*``): time, state, reference, the controller's outputs, the clipped commands."""
+    row[L_T] = t
+    for j in range(N_STATE):
+        row[L_X + j] = x[j]
+    for j in range(REF_SIZE):
+        row[L_REF + j] = ref[j]
+    for j in range(OUT_SIZE):
+        row[L_OUT + j] = out[j]
+    for j in range(4):
+        row[L_F + j] = f_cmd[j]
+
+
+@hot(forceinline=True)
+def record_sample(
+    k: int, t: float, sample: tuple, pp: np.ndarray, scratch: tuple, res: np.ndarray, row: np.ndarray
+) -> bool:
+    """The bookkeeping of sample k at time t, for any plant: ``sample = (x, ref, out)`` the true state, the
+    reference and the controller's outputs; clip the rotor commands to the limits of ``pp`` into ``f_cmd``
+    (:func:`clip_commands`), the tracking errors into ``e`` (``scratch = (f_cmd, e)``), the metrics and the
+    constraints, and the log ``row`` (an empty one: no log). True means stop (a non-finite command; the status
+    is set)."""
+    x, ref, out = sample
+    f_cmd, e = scratch
+    finite = clip_commands(k, out, pp, f_cmd, res)
+    tracking_errors(x, ref, out, e)
+    count_errors(k, e, res)
+    check_constraints(k, x, out, e, res)
+    if row.shape[0] > 0:
+        log_row(t, x, ref, out, f_cmd, row)
     res[R_SAMPLES] = k + 1
     if not finite:
         res[R_STATUS] = STATUS_DIVERGED
@@ -340,32 +348,17 @@ def check_divergence(k: int, x: np.ndarray, box: float, res: np.ndarray) -> bool
 
 
 @hot(forceinline=True)
-def finish_sample(
-    k: int,
-    x: np.ndarray,
-    f: np.ndarray,
-    ref: np.ndarray,
-    out: np.ndarray,
-    n_sub: int,
-    plant_dt: float,
-    pp: np.ndarray,
-    dp: np.ndarray,
-    box: float,
-    work: np.ndarray,
-    u: np.ndarray,
-    f_cmd: np.ndarray,
-    e: np.ndarray,
-    res: np.ndarray,
-    row: np.ndarray,
-    do_log: bool,
-) -> bool:
-    """Everything after the controller at sample k: the bookkeeping (:func:`record_sample`), then advance the
-    plant over one control interval and check divergence (:func:`check_divergence`). True means stop."""
-    h = plant_dt * n_sub
-    t = k * h
-    if record_sample(k, t, x, ref, out, pp, f_cmd, e, res, row, do_log):
+def finish_sample(k: int, plant: tuple, run: tuple, scratch: tuple, res: np.ndarray, row: np.ndarray) -> bool:
+    """Everything after the controller at sample k (``plant``, ``run`` and ``scratch`` as :func:`_fly` has
+    them): the bookkeeping (:func:`record_sample`), then advance the plant over one control interval and check
+    divergence (:func:`check_divergence`). True means stop."""
+    pp, dp, x, f = plant
+    n_sub, plant_dt, box = run[2], run[3], run[4]
+    ref, out, _, f_cmd, e, u, work, _, _ = scratch
+    t = k * (plant_dt * n_sub)
+    if record_sample(k, t, (x, ref, out), pp, (f_cmd, e), res, row):
         return True
-    advance_plant(t, x, f, f_cmd, n_sub, plant_dt, pp, dp, work, u)
+    advance_plant(t, x, f, f_cmd, pp, dp, (n_sub, plant_dt), (work, u))
     return check_divergence(k, x, box, res)
 
 
@@ -459,7 +452,7 @@ def _fly(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np.ndarray
         _step(t, meas, ref, cp, cs, out)
         book_link(cs, book)
         row = log[k] if do_log else dummy
-        if finish_sample(k, x, f, ref, out, n_sub, plant_dt, pp, dp, box, work, u, f_cmd, e, res, row, do_log):
+        if finish_sample(k, plant, run, scratch, res, row):
             break
     end_summary(cp, book, res)
     if res[R_STATUS] == STATUS_OK and res[R_VIOL] > 0.0:
@@ -482,7 +475,7 @@ def _closed_loop(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np
         np.empty(6),
         np.empty(4),
         np.empty((5, N_STATE)),
-        np.empty(L_SIZE),
+        np.empty(0),  # the log row of a flight without a log
         np.zeros(BK_SIZE),
     )
     _fly(ctrl, plant, run, log, res, scratch)
@@ -569,13 +562,15 @@ def run_closed_loop(cid: int, ctrl: tuple, plant: tuple, run: tuple, log: np.nda
 
 @hot()
 def _plant_steps(
-    x: np.ndarray, f: np.ndarray, f_cmd: np.ndarray, n_ctrl: int, n_sub: int, plant_dt: float, pp: np.ndarray,
-    dp: np.ndarray, work: np.ndarray, u: np.ndarray,
+    x: np.ndarray, f: np.ndarray, f_cmd: np.ndarray, n_ctrl: int, steps: tuple, pp: np.ndarray, dp: np.ndarray,
+    scratch: tuple,
 ) -> None:
-    """:func:`plant_loop`'s loop, without reference counting like the engines' (blfquad/compiled.py)."""
+    """:func:`plant_loop`'s loop, without reference counting like the engines' (blfquad/compiled.py); ``steps``
+    and ``scratch`` as :func:`~blfquad.plant.native.advance_plant` takes them."""
+    n_sub, plant_dt = steps
     h = plant_dt * n_sub
     for k in range(n_ctrl):
-        advance_plant(k * h, x, f, f_cmd, n_sub, plant_dt, pp, dp, work, u)
+        advance_plant(k * h, x, f, f_cmd, pp, dp, steps, scratch)
 
 
 @njit(cache=True, error_model="numpy")
@@ -583,4 +578,4 @@ def plant_loop(
     x: np.ndarray, f: np.ndarray, n_ctrl: int, n_sub: int, plant_dt: float, pp: np.ndarray, dp: np.ndarray
 ) -> None:
     """The plant alone for n_ctrl control intervals with rotor forces held (the benchmark's floor)."""
-    _plant_steps(x, f, f.copy(), n_ctrl, n_sub, plant_dt, pp, dp, np.empty((5, N_STATE)), np.empty(4))
+    _plant_steps(x, f, f.copy(), n_ctrl, (n_sub, plant_dt), pp, dp, (np.empty((5, N_STATE)), np.empty(4)))
