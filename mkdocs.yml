@@ -77,6 +77,10 @@ nav:
       - ftaqc-lag results: ftaqc-lag-results.md
       - Actuation (a vehicle's view): actuation.md
       - Actuation targets: actuation-targets.md
+      - Actuation on held-out draws: actuation-heldout.md
+      - Actuation ablation: actuation-ablation.md
+      - Predictions (2026-12-22): predictions/2026-12-22-actuation.md
+      - Their results: predictions/2026-12-22-actuation-results.md
   - API reference:
       - The package: api/index.md
       - Simulation: api/simulation.md

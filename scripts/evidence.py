@@ -172,8 +172,8 @@ def _lag():
             f"On the ideal plant its x, y, z RMSVTE are {xyz(lag)} m (ftaqc {xyz(ft)}) and its psi RMSVTE "
             f"{f4(lag.metrics['psi']['rmsvte'])} rad (pid {f4(pid.metrics['psi']['rmsvte'])}, ftaqc "
             f"{f4(ft.metrics['psi']['rmsvte'])})",
-            f"{100 * more:.0f} % more quantizer transmissions ({lag.transmissions:,} against {ft.transmissions:,} "
-            "in 60 s of the `paper` preset)",
+            f"{100 * abs(more):.0f} % {'more' if more > 0 else 'fewer'} quantizer transmissions "
+            f"({lag.transmissions:,} against {ft.transmissions:,} in 60 s of the `paper` preset)",
             f"({100 * sat:.0f} % of the samples of the `mocap` preset hit a rotor limit",
         ]
     }

@@ -65,15 +65,16 @@ def test_a_light_vehicle_with_sensing_latency_flies_where_the_design_before_dive
 
 
 # the grids' extremes where se3 stays airborne (20-s flights in docs/actuation-targets.md; shorter here: every
-# divergence measured there came within 12 s): ftaqc-lag must not diverge
+# divergence measured there, before and during the redesign, came within 12 s): ftaqc-lag must not diverge (where
+# it cannot keep a barrier, the flight is constraint_violated and stays airborne); a case it misses gets a reason
 EXTREMES = {
     "lag 120 ms": ("paper", ("plant.motor_tau_s=0.12",), None),
     "lag 150 ms": ("paper", ("plant.motor_tau_s=0.15",), None),
     "disturbance x20": ("paper", ("disturbance.scale=20",), None),
     "latency 40 ms": ("mocap", ("sensor.position_latency_s=0.04",), None),
-    "latency 60 ms": ("mocap", ("sensor.position_latency_s=0.06",), "missed: diverges"),
-    "latency 80 ms": ("mocap", ("sensor.position_latency_s=0.08",), "missed: diverges"),
-    "period 5 s": ("paper", ("reference.period_s=5",), "missed: diverges"),
+    "latency 60 ms": ("mocap", ("sensor.position_latency_s=0.06",), None),
+    "latency 80 ms": ("mocap", ("sensor.position_latency_s=0.08",), None),
+    "period 5 s": ("paper", ("reference.period_s=5",), None),
 }
 
 

@@ -13,8 +13,9 @@ compensation, quantizer and eqs. 49-51); ``ftaqc-lag`` adds:
 
        u = a + tau_n (xi_3-dot - k_3 z_3)
 
-   makes ``z_3' = -k_3 z_3`` for the model. The model is driven by what is transmitted (after the quantizer and
-   the thrust clamp) and, optionally, clipped to the nominal rotor limits, so that it stays the delivered input.
+   makes ``z_3' = -k_3 z_3 + (Q(u) - u) / tau_n`` for the model. The model is driven by what is transmitted (after
+   the quantizer and the thrust clamp) and, optionally, clipped to the nominal rotor limits, so that it stays the
+   delivered input.
 2. **Compensation in the eq. 25 pattern** for the new filter: ``q_2' = -k_2 q_2 + (xi_3 - v)`` on the attitude
    channels, so that the filter's lag does not enter z_2 (the constraint monitor checks the raw e_2 as well).
 3. **A predictor for the known sensing delay** D (``nominal.sensing_delay_s``) on the position channels: the
