@@ -55,12 +55,13 @@ def main(argv: list[str] | None = None) -> int:
                                                f"sensor.position_latency_s={ms / 1000}"])]  # fmt: skip
     limit = max((ms for ms in grid if all(m in ok for m in grid if m <= ms)), default=None)
     rows.append(("1. Phi_{4,2}, Phi_{5,2} halved: largest clean latency", "20 ms (10-30)",
-                 f"{limit} ms (clean at {ok})", limit is not None and 10 <= limit <= 30))  # fmt: skip
+                 f"{limit} ms (clean at {ok} of {grid})", limit is not None and 10 <= limit <= 30))  # fmt: skip
     # 2. the shortest clean period
     periods = [10, 8, 7, 6, 5]
     okp = [p for p in periods if clean("paper", ["duration_s=20", f"reference.period_s={p}"])]
     shortest = min((p for p in periods if all(q in okp for q in periods if q >= p)), default=None)
-    rows.append(("2. shortest clean reference period", "7 s (6-8)", f"{shortest} s (clean at {okp})",
+    got = "none: the longest, 10 s, is not clean" if shortest is None else f"{shortest} s"
+    rows.append(("2. shortest clean reference period", "7 s (6-8)", f"{got} (clean at {okp} of {periods})",
                  shortest is not None and 6 <= shortest <= 8))  # fmt: skip
     # 3. att_ref_wn = 20: diverged Monte Carlo runs
     d3 = diverged_runs([f"{L}att_ref_wn=20"], a.runs)
