@@ -70,7 +70,7 @@ def test_eight_second_period():
 
 # the actuation redesign's x, y rate loops (5 rad/s; 10 before) cost two of these starts: +x breaks a raw pitch
 # barrier at 1.48 s, -y a raw roll barrier at 1.51 s (docs/actuation.md's targets); with 10 rad/s they hold, and
-# 88 of 500 Monte Carlo runs diverge
+# 57 of 500 Monte Carlo runs diverge (docs/actuation-ablation.md)
 REGRESSED = {(0, 1.0): "+x: raw pitch breach at 1.48 s", (1, -1.0): "-y: raw roll breach at 1.51 s"}
 
 

@@ -12,7 +12,8 @@ controller's mixer (PX4's multirotor mixer: roll and pitch first, the collective
 
 1. roll and pitch: their spread over the rotors kept whole if it fits in [f_min, f_max], else scaled together by
    the factor that makes it fit;
-2. the thrust, shifted (up or down) into the room roll and pitch leave;
+2. the thrust, shifted (up or down) into the room roll, pitch and yaw leave, or, if yaw does not fit beside roll
+   and pitch, into the room roll and pitch leave;
 3. yaw, scaled by the largest lambda_y in [0, 1] that keeps every f_j within the limits.
 
 Each step keeps what the previous made feasible (a spread that fits, then lambda_y = 0 always fits), so the result
@@ -65,9 +66,19 @@ def allocate(
     if hi - lo > fmax - fmin:
         lam_rp = (fmax - fmin) / (hi - lo)
     lo, hi = lam_rp * lo, lam_rp * hi
-    # 2. the thrust, shifted (the collective, per rotor) into what roll and pitch leave
-    base = min(max(0.25 * m * u1, fmin - lo), fmax - hi)
-    # 3. yaw, scaled by the largest factor that keeps every rotor within the limits
+    # 2. the thrust, shifted (the collective, per rotor) into what roll, pitch and the whole yaw leave if they
+    #    leave room (so feasible inputs pass unchanged), else into what roll and pitch alone leave
+    lo_y, hi_y = np.inf, -np.inf
+    for j in range(4):
+        sa, sb, sc = SIGNS[j]
+        t = lam_rp * (sa * ra + sb * rb) + sc * rc
+        lo_y, hi_y = min(lo_y, t), max(hi_y, t)
+    want = 0.25 * m * u1
+    if hi_y - lo_y <= fmax - fmin:
+        base = min(max(want, fmin - lo_y), fmax - hi_y)
+    else:
+        base = min(max(want, fmin - lo), fmax - hi)
+    # 3. yaw, scaled by the largest factor that keeps every rotor within the limits (1 when step 2 made room)
     lam_y = 1.0
     for j in range(4):
         sa, sb, sc = SIGNS[j]
