@@ -12,7 +12,20 @@ import numpy as np
 from blfquad.compiled import hot
 from blfquad.plant.dynamics import N_STATE, rk4_step
 from blfquad.plant.mixing import apply_rotor_fault, forces_to_inputs, relative_rotor_speed
-from blfquad.plant.params import P_MOTOR_TAU
+from blfquad.plant.params import P_K, P_LAG_SPEED, P_MOTOR_TAU, P_MOTOR_TAU_DOWN
+
+
+@hot(inline="always")
+def lag_rotor_speeds(f: np.ndarray, f_cmd: np.ndarray, k: float, decay_up: float, decay_down: float) -> None:
+    """One step of a first-order lag on the rotor speeds: Omega follows Omega_cmd = sqrt(f_cmd / k) (the decay
+    of a spin-up or of a slow-down), and the thrust is k Omega^2: an actuator unlike the controllers' lag on the
+    thrust (faster to settle near zero thrust, slower near full)."""
+    for j in range(4):
+        w = np.sqrt(max(f[j], 0.0) / k)
+        wc = np.sqrt(max(f_cmd[j], 0.0) / k)
+        d = decay_up if wc >= w else decay_down
+        w = wc + (w - wc) * d
+        f[j] = k * w * w
 
 
 @hot(inline="always")
@@ -21,15 +34,23 @@ def advance_plant(
     scratch: tuple,
 ) -> None:
     """Advance the plant (state ``x``, rotor forces ``f``; vehicle ``pp``, disturbance ``dp``) from t over
-    ``steps = (n_sub, dt)``: n_sub RK4 steps of dt with the rotor commands held; f follows f_cmd (optional lag).
+    ``steps = (n_sub, dt)``: n_sub RK4 steps of dt with the rotor commands held; f follows f_cmd (optional lag:
+    on the thrust or on the rotor speed, with its own time constant while slowing down).
     ``scratch = (work, u)``: the RK4 stages (5, N_STATE) and the inputs (4)."""
     n_sub, dt = steps
     work, u = scratch
     tau = pp[P_MOTOR_TAU]
     decay = np.exp(-dt / tau) if tau > 0.0 else 0.0
+    tau_down = pp[P_MOTOR_TAU_DOWN] if pp[P_MOTOR_TAU_DOWN] > 0.0 else tau
+    decay_down = np.exp(-dt / tau_down) if tau_down > 0.0 else 0.0
+    on_speed = pp[P_LAG_SPEED] != 0.0 and tau > 0.0
     for s in range(n_sub):
-        for j in range(4):
-            f[j] = f_cmd[j] + (f[j] - f_cmd[j]) * decay
+        if on_speed:
+            lag_rotor_speeds(f, f_cmd, pp[P_K], decay, decay_down)
+        else:
+            for j in range(4):
+                d = decay if f_cmd[j] >= f[j] else decay_down
+                f[j] = f_cmd[j] + (f[j] - f_cmd[j]) * d
         forces_to_inputs(f, pp, u)
         apply_rotor_fault(t + s * dt, f, pp, u)
         omega = relative_rotor_speed(f, pp)

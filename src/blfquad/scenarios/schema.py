@@ -91,6 +91,18 @@ class PlantConfig(VehicleConfig):
     # no RotorPy counterpart: they act on the native plant only
     rotor_inertia: NonNeg = Field(3.357e-5, description="kg m^2 (rotor + propeller)", json_schema_extra=NATIVE)
     rot_drag: NonNeg = Field(1e-3, description="N m s/rad, rotational drag", json_schema_extra=NATIVE)
+    # actuators unlike the controllers' first-order thrust model (docs/actuation.md): native plant, with a lag
+    motor_tau_down_s: NonNeg = Field(
+        0.0,
+        description="s, the motor lag while a rotor slows down (0: motor_tau_s both ways; PX4's Iris SITL: 12.5 ms "
+        "up, 25 ms down)",
+        json_schema_extra=applies({"backend": ["native"], "motor_tau_s": {"not": [0.0]}}),
+    )
+    motor_lag_on: Literal["thrust", "speed"] = Field(
+        "thrust",
+        description="the first-order lag acts on the thrust, or on the rotor speed Omega with thrust k Omega^2",
+        json_schema_extra=applies({"backend": ["native"], "motor_tau_s": {"not": [0.0]}}),
+    )
     rotor_fault_index: Annotated[int, Field(ge=0, le=4)] = Field(0, description="rotor that loses effect (0: none)")
     rotor_fault_time_s: NonNeg = Field(
         0.0,

@@ -11,7 +11,16 @@ from blfquad.control.boundary import BP_SIZE, boundary_params
 from blfquad.control.command_filter import FP_SIZE, filter_params
 from blfquad.control.quantizer import QT_SIZE, quantizer_table
 from blfquad.plant import sensing as sn
-from blfquad.plant.params import P_FAULT_EFF, P_FAULT_ROTOR, P_FAULT_T, P_SENS, P_SIZE, Vehicle
+from blfquad.plant.params import (
+    P_FAULT_EFF,
+    P_FAULT_ROTOR,
+    P_FAULT_T,
+    P_LAG_SPEED,
+    P_MOTOR_TAU_DOWN,
+    P_SENS,
+    P_SIZE,
+    Vehicle,
+)
 from blfquad.scenarios.disturbance import pack_disturbance_table
 from blfquad.scenarios.reference import pack_reference_table
 from blfquad.scenarios.schema import Config, VehicleConfig
@@ -112,6 +121,8 @@ def plant_vector(cfg: Config) -> np.ndarray:
     pp[P_FAULT_ROTOR] = pl.rotor_fault_index
     pp[P_FAULT_T] = pl.rotor_fault_time_s
     pp[P_FAULT_EFF] = pl.rotor_fault_effectiveness
+    pp[P_MOTOR_TAU_DOWN] = pl.motor_tau_down_s
+    pp[P_LAG_SPEED] = 1.0 if pl.motor_lag_on == "speed" else 0.0
     se = cfg.sensor
     sp = pp[P_SENS : P_SENS + sn.SP_SIZE]
     sp[sn.SP_KIND] = sn.KIND_MOCAP if se.kind == "mocap" else sn.KIND_IDEAL
