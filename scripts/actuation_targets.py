@@ -6,10 +6,10 @@ Cases (every controller on the same cases and draws):
 - **chatter**: the `paper` and `hardware-like` presets, 60 s: result.json's ``actuation`` figures (rotor
   total-variation rate, U1 std and its share above 5 Hz, saturated samples, commands outside [0, f_max]) and the
   transmissions;
-- **Monte Carlo**: ``--runs`` (500) flights of 20 s of the `mocap` preset with the rotor lag 5-60 ms, the true
-  mass 0.9-1.6 kg (model 1.2), the disturbance x0.5-3 and the position latency 0-30 ms drawn (:data:`MC_VARY`;
-  ``--mc-extra`` adds draws): the share of runs ok (status ok, no raw or compensated violation), the diverged
-  runs and the runs that saturated a rotor at least once;
+- **Monte Carlo**: ``--runs`` (500) flights of 20 s of the `mocap` preset with the rotor lag 5-60 ms, the true mass
+  0.9-1.6 kg (model 1.2), the disturbance x0.5-3, the position latency 0-30 ms, the spin-down lag 5-60 ms and the
+  lag on the thrust or on the rotor speed drawn (:data:`MC_VARY`; ``--mc-extra`` adds draws): the share of runs ok
+  (status ok, no raw or compensated violation), the diverged runs and the runs that saturated a rotor at least once;
 - **grids**: 20-s flights of `paper` at a rotor lag of 120 and 150 ms, `mocap` at a position latency of 40, 60
   and 80 ms, `paper` at a reference period of 5 s and with the disturbance x20, and a light vehicle (1.0 kg
   against 1.2) with 20 ms of latency: the status of each;
@@ -62,6 +62,9 @@ MC_VARY = [
     "plant.mass=uniform:0.9:1.6",
     "disturbance.scale=uniform:0.5:3",
     "sensor.position_latency_s=uniform:0:0.03",
+    # the actuators unlike the controllers' model (plant options): a spin-down of its own, the lag on the speed
+    "plant.motor_tau_down_s=uniform:0.005:0.06",
+    'plant.motor_lag_on=choice:"thrust","speed"',
 ]
 GRIDS = {
     "lag 120 ms": ("paper", ["plant.motor_tau_s=0.12"]),

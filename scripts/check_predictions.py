@@ -34,7 +34,8 @@ def diverged_runs(extra: list[str], runs: int) -> int:
 
     where = Path(tempfile.mkdtemp())
     try:
-        spec = make_spec("mocap", "ftaqc-lag", runs, vary=MC_VARY, sets=["duration_s=20", *extra], seed=21)
+        vary = MC_VARY[:4]  # the draws of the Monte Carlo when the predictions were made (before the actuator options)
+        spec = make_spec("mocap", "ftaqc-lag", runs, vary=vary, sets=["duration_s=20", *extra], seed=21)
         run_batch(spec, where, figure=False)
         with (where / "runs.csv").open(newline="") as fh:
             return sum(r["status"] == "diverged" for r in csv.DictReader(fh))

@@ -42,7 +42,7 @@ def advance_plant(
     tau = pp[P_MOTOR_TAU]
     decay = np.exp(-dt / tau) if tau > 0.0 else 0.0
     tau_down = pp[P_MOTOR_TAU_DOWN] if pp[P_MOTOR_TAU_DOWN] > 0.0 else tau
-    decay_down = np.exp(-dt / tau_down) if tau_down > 0.0 else 0.0
+    decay_down = np.exp(-dt / tau_down) if tau > 0.0 else 0.0  # ideal rotors (tau = 0) have no lag either way
     on_speed = pp[P_LAG_SPEED] != 0.0 and tau > 0.0
     for s in range(n_sub):
         if on_speed:
