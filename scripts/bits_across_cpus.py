@@ -70,19 +70,12 @@ _CHILD = r"""
 import json, os, sys
 import numpy as np
 import blfquad
-from blfquad.simulation import build
 from blfquad.simulation.result import log_columns
 
-if os.environ.get("BLFQUAD_BITS_PERTURB_X0"):
-    _pack = build.pack
-    def pack(*a, **k):
-        p = _pack(*a, **k)
-        for j in range(3):  # one ulp of max(|x_j|, 1 m) on each position coordinate
-            p.x0[j] += np.spacing(max(abs(p.x0[j]), 1.0))
-        return p
-    build.pack = pack
-    import blfquad.simulation.runner as runner
-    runner.pack = pack
+if os.environ.get("BLFQUAD_BITS_PERTURB_X0"):  # one ulp of max(|x_j|, 1 m) on each position coordinate
+    sys.path.insert(0, os.environ["BLFQUAD_BITS_SCRIPTS"])
+    from evidence import perturb_starts
+    perturb_starts(1)
 
 out, duration = sys.argv[1], sys.argv[2]
 names = [n for n, _ in log_columns()]
@@ -98,7 +91,7 @@ for c in sys.argv[3:]:
 def fly(variant: str, env_extra: dict[str, str], duration: float, tmp: Path) -> Path:
     where = tmp / variant
     where.mkdir(parents=True, exist_ok=True)
-    env = {**os.environ, **env_extra}
+    env = {**os.environ, **env_extra, "BLFQUAD_BITS_SCRIPTS": str(ROOT / "scripts")}
     subprocess.run([sys.executable, "-c", _CHILD, str(where), str(duration), *CONTROLLERS], env=env, check=True)
     return where
 

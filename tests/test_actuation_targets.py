@@ -6,14 +6,15 @@ mark)."""
 from __future__ import annotations
 
 import functools
+import sys
+from pathlib import Path
 
 import pytest
 
 import blfquad
 
-_LAG = "controller.ftaqc-lag."
-BEFORE = [f"{_LAG}actuator_filter_wn=150", f"{_LAG}rate_bandwidth=[10.0,10.0,60.0,120.0,120.0,200.0]",
-          f"{_LAG}rotor_allocation=false", f"{_LAG}barrier_floor=1e-9"]  # fmt: skip
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "scripts"))
+from actuation_targets import BEFORE  # noqa: E402  (the design before: today's ftaqc-lag with its changes undone)
 
 
 @functools.cache

@@ -66,12 +66,14 @@ ACTUATION = Layout(
 ACTUATION.check(globals())
 
 
+@hot(inline="always")
 def highpass(edge_hz: float, h: float) -> tuple[float, float, float, float, float]:
     """(b0, b1, b2, a1, a2) of the second-order Butterworth high-pass at ``edge_hz`` sampled at ``h`` [s]
     (bilinear transform with the edge prewarped; scipy.signal.butter(2, edge, "high", fs=1/h) is the oracle)."""
-    k = math.tan(math.pi * edge_hz * h)
-    norm = 1.0 / (1.0 + math.sqrt(2.0) * k + k * k)
-    return norm, -2.0 * norm, norm, 2.0 * (k * k - 1.0) * norm, (1.0 - math.sqrt(2.0) * k + k * k) * norm
+    k = np.tan(np.pi * edge_hz * h)
+    r2 = np.sqrt(2.0)
+    norm = 1.0 / (1.0 + r2 * k + k * k)
+    return norm, -2.0 * norm, norm, 2.0 * (k * k - 1.0) * norm, (1.0 - r2 * k + k * k) * norm
 
 
 @hot(inline="always")
@@ -83,15 +85,9 @@ def begin(from_k: float, h: float, acc: np.ndarray, o: int) -> None:
         acc[o + j] = 0.0
     acc[o + AC_FROM_K] = max(from_k, np.floor(START_S / h + 0.5))
     acc[o + AC_H] = h
-    edge = min(HF_EDGE_HZ, 0.45 / h)
-    k = np.tan(np.pi * edge * h)
-    r2 = np.sqrt(2.0)
-    norm = 1.0 / (1.0 + r2 * k + k * k)
-    acc[o + AC_HPB] = norm
-    acc[o + AC_HPB + 1] = -2.0 * norm
-    acc[o + AC_HPB + 2] = norm
-    acc[o + AC_HPA] = 2.0 * (k * k - 1.0) * norm
-    acc[o + AC_HPA + 1] = (1.0 - r2 * k + k * k) * norm
+    b0, b1, b2, a1, a2 = highpass(min(HF_EDGE_HZ, 0.45 / h), h)
+    acc[o + AC_HPB], acc[o + AC_HPB + 1], acc[o + AC_HPB + 2] = b0, b1, b2
+    acc[o + AC_HPA], acc[o + AC_HPA + 1] = a1, a2
 
 
 @hot(inline="always")
