@@ -1,5 +1,6 @@
-"""Actuators unlike the controllers' model (plant options, docs/actuation.md): a slower spin-down, and the lag on the
-rotor speed with thrust k Omega^2 instead of on the thrust; both native-plant options under the effect rule."""
+"""Actuators unlike the controllers' model (plant options, docs/actuation.md): a slower spin-down, the lag on the
+rotor speed with thrust k Omega^2 instead of on the thrust, and a transport delay of the commands; native-plant
+options under the effect rule."""
 
 from __future__ import annotations
 
@@ -11,9 +12,11 @@ import pytest
 import blfquad
 from blfquad.errors import ConfigError
 from blfquad.plant.dynamics import N_STATE
-from blfquad.plant.native import advance_plant
+from blfquad.plant.native import NativePlant, advance_plant
 from blfquad.plant.params import P_K, P_LAG_SPEED, P_MOTOR_TAU, P_MOTOR_TAU_DOWN, Vehicle
 from blfquad.scenarios.disturbance import pack_terms
+from blfquad.simulation import build
+from blfquad.simulation.runner import resolve
 
 
 def _rotor_after(f0: float, cmd: float, tau: float, tau_down: float = 0.0, speed: bool = False, t: float = 0.01):
@@ -63,4 +66,45 @@ def test_the_options_fly_and_change_the_flight():
 )
 def test_an_option_without_effect_is_refused(sets):
     with pytest.raises(ConfigError, match="motor_"):
+        blfquad.simulate("paper", "se3", sets=["duration_s=0.1", *sets], log=False)
+
+
+@pytest.mark.parametrize("delay_ms", [1, 3, 7])
+def test_the_transport_delay_hands_the_rotors_the_command_sent_d_periods_before(delay_ms):
+    """Ideal rotors (no lag): after each control interval the rotor forces are the command of d intervals
+    before, and hover (the ring's initial content) for the first d."""
+    cfg, _ = resolve("paper", None, sets=["plant.motor_tau_s=0", f"plant.command_delay_s={delay_ms / 1000}"])
+    pp, aux0 = build.plant_vector(cfg), build.initial_aux(cfg)
+    plant = NativePlant(pp, pack_terms([]), 1, cfg.control_dt_s)
+    x0 = np.zeros(N_STATE)
+    x0[2] = 10.0
+    plant.reset(x0, aux0)
+    hover = aux0[0]
+    rng = np.random.default_rng(3)
+    sent = [rng.uniform(0.5, 5.0, 4) for _ in range(20)]
+    for k, f_cmd in enumerate(sent):
+        plant.advance(k, k * cfg.control_dt_s, f_cmd.copy())
+        expected = sent[k - delay_ms] if k >= delay_ms else np.full(4, hover)
+        assert np.array_equal(plant.aux[:4], expected), k
+
+
+def test_the_transport_delay_flies_and_costs_tracking():
+    base = ["duration_s=3"]
+    a = blfquad.simulate("hardware-like", "se3", sets=base, log=False)
+    b = blfquad.simulate("hardware-like", "se3", sets=[*base, "plant.command_delay_s=0.02"], log=False)
+    assert a.status == b.status == "ok"
+    assert b.metrics["z"]["rmsvte"] > a.metrics["z"]["rmsvte"]
+
+
+@pytest.mark.parametrize(
+    ("sets", "match"),
+    [
+        (["plant.command_delay_s=0.0015"], "whole multiple of control_dt_s"),
+        (["plant.command_delay_s=0.5"], "command_delay_s"),
+        (["plant.command_delay_s=-0.01"], "command_delay_s"),
+        (['plant.backend="rotorpy"', "plant.command_delay_s=0.01"], "command_delay_s"),
+    ],
+)
+def test_a_bad_transport_delay_is_refused_naming_the_key(sets, match):
+    with pytest.raises(ConfigError, match=match):
         blfquad.simulate("paper", "se3", sets=["duration_s=0.1", *sets], log=False)

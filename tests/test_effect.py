@@ -236,7 +236,7 @@ def test_every_key_declared_without_effect_changes_nothing_flown():
         key = f"{path}.{name}" if path else name
         if conditions(type(owner), name):
             declared.add(key.split("[")[0] + ("[]" if "[" in key else ""))
-    on_rotorpy = {"plant.rot_drag", "plant.rotor_inertia", "plant_dt_s"}  # inert there: the test below
+    on_rotorpy = {"plant.rot_drag", "plant.rotor_inertia", "plant_dt_s", "plant.command_delay_s"}  # the test below
     wind = {k for k in declared if k.startswith("wind.")}
     assert declared - checked == on_rotorpy | wind, sorted(declared - checked - on_rotorpy - wind)
 
@@ -248,6 +248,7 @@ def test_every_key_declared_without_effect_changes_nothing_flown():
         ([], "plant.rot_drag", 0.01),
         ([], "plant.rotor_inertia", 1e-4),
         ([], "plant_dt_s", 0.0005),
+        ([], "plant.command_delay_s", 0.01),
         ([], "wind.velocity_m_s", [3.0, 0.0, 0.0]),  # the wind's kind is none
         (["plant.trans_drag=0", 'wind.kind="constant"'], "wind.velocity_m_s", [3.0, 0.0, 0.0]),  # aerodynamics off
         (['wind.kind="constant"'], "wind.frequency_hz", [1.0, 1.0, 1.0]),

@@ -12,7 +12,7 @@ import numpy as np
 from blfquad.compiled import hot
 from blfquad.plant.dynamics import N_STATE, rk4_step
 from blfquad.plant.mixing import apply_rotor_fault, forces_to_inputs, relative_rotor_speed
-from blfquad.plant.params import P_K, P_LAG_SPEED, P_MOTOR_TAU, P_MOTOR_TAU_DOWN
+from blfquad.plant.params import P_CMD_DELAY, P_CMD_RING, P_K, P_LAG_SPEED, P_MOTOR_TAU, P_MOTOR_TAU_DOWN
 
 
 @hot(inline="always")
@@ -28,6 +28,32 @@ def lag_rotor_speeds(f: np.ndarray, f_cmd: np.ndarray, k: float, decay_up: float
         f[j] = k * w * w
 
 
+def command_ring_size(delay_steps: int) -> int:
+    """Doubles of the plant's auxiliary state that a transport delay of ``delay_steps`` control intervals
+    needs (:func:`delayed_commands`): the ring's head, the command in effect (4), then 4 per interval; 0 for
+    none."""
+    return 0 if delay_steps == 0 else 5 + 4 * delay_steps
+
+
+@hot(inline="always")
+def delayed_commands(f_cmd: np.ndarray, aux: np.ndarray, pp: np.ndarray) -> np.ndarray:
+    """The rotor commands that reach the rotors this control interval: ``f_cmd`` itself, or with a transport
+    delay of d = pp[P_CMD_DELAY] intervals the commands sent d intervals ago (before the first d, the ring's
+    initial content: hover). The ring lives in ``aux`` from pp[P_CMD_RING]: [head, in effect (4), d slots (4
+    each)]; this pushes ``f_cmd`` and returns a view of the command in effect."""
+    d = int(pp[P_CMD_DELAY])
+    if d == 0:
+        return f_cmd
+    o = int(pp[P_CMD_RING])
+    slot = int(aux[o])
+    base = o + 5 + 4 * slot
+    for j in range(4):
+        aux[o + 1 + j] = aux[base + j]
+        aux[base + j] = f_cmd[j]
+    aux[o] = float((slot + 1) % d)
+    return aux[o + 1 : o + 5]
+
+
 @hot(inline="always")
 def advance_plant(
     t: float, x: np.ndarray, f: np.ndarray, f_cmd: np.ndarray, pp: np.ndarray, dp: np.ndarray, steps: tuple,
@@ -35,10 +61,12 @@ def advance_plant(
 ) -> None:
     """Advance the plant (state ``x``, rotor forces ``f``; vehicle ``pp``, disturbance ``dp``) from t over
     ``steps = (n_sub, dt)``: n_sub RK4 steps of dt with the rotor commands held; f follows f_cmd (optional lag:
-    on the thrust or on the rotor speed, with its own time constant while slowing down).
+    on the thrust or on the rotor speed, with its own time constant while slowing down; optional transport
+    delay of the commands, :func:`delayed_commands`).
     ``scratch = (work, u)``: the RK4 stages (5, N_STATE) and the inputs (4)."""
     n_sub, dt = steps
     work, u = scratch
+    f_cmd = delayed_commands(f_cmd, f, pp)
     tau = pp[P_MOTOR_TAU]
     decay = np.exp(-dt / tau) if tau > 0.0 else 0.0
     tau_down = pp[P_MOTOR_TAU_DOWN] if pp[P_MOTOR_TAU_DOWN] > 0.0 else tau

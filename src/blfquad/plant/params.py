@@ -44,13 +44,15 @@ PARAMS = Layout(
         ("FAULT_EFF", 1, "fraction of its thrust it still produces [1]"),
         ("MOTOR_TAU_DOWN", 1, "the motor lag while a rotor slows down [s]; 0 = MOTOR_TAU both ways"),
         ("LAG_SPEED", 1, "1: the lag acts on the rotor speed (thrust k Omega^2), 0: on the thrust [flag]"),
+        ("CMD_DELAY", 1, "transport delay of the rotor commands, in whole control intervals; 0 = none [steps]"),
+        ("CMD_RING", 1, "where the commands' ring starts in the plant's auxiliary state (plant/native.py) [index]"),
         ("SENS", 8, "sensor parameters (plant/sensing.py SP_*, SP_SIZE of them: tests/test_layout.py) [SP_* units]"),
     ],
     size="P_SIZE",
 )
 (
     P_M, P_G, P_L, P_K, P_B, P_JXX, P_JYY, P_JZZ, P_JR, P_A1, P_FMIN, P_FMAX, P_MOTOR_TAU, P_FAULT_ROTOR, P_FAULT_T,
-    P_FAULT_EFF, P_MOTOR_TAU_DOWN, P_LAG_SPEED, P_SENS, P_SIZE
+    P_FAULT_EFF, P_MOTOR_TAU_DOWN, P_LAG_SPEED, P_CMD_DELAY, P_CMD_RING, P_SENS, P_SIZE
 ) = PARAMS.offsets()
 PARAMS.check(globals())
 

@@ -103,6 +103,14 @@ class PlantConfig(VehicleConfig):
         description="the first-order lag acts on the thrust, or on the rotor speed Omega with thrust k Omega^2",
         json_schema_extra=applies({"backend": ["native"], "motor_tau_s": {"not": [0.0]}}),
     )
+    command_delay_s: float = Field(
+        0.0,
+        ge=0,
+        lt=0.5,
+        description="s, transport delay of the rotor commands (a host-to-vehicle link), rounded to whole control "
+        "periods",
+        json_schema_extra=NATIVE,
+    )
     rotor_fault_index: Annotated[int, Field(ge=0, le=4)] = Field(0, description="rotor that loses effect (0: none)")
     rotor_fault_time_s: NonNeg = Field(
         0.0,
@@ -471,6 +479,12 @@ class Config(Strict):
             )
         if self.duration_s / self.control_dt_s > 5e7:
             raise ValueError("duration_s / control_dt_s must be at most 5e7 samples")
+        delay = self.plant.command_delay_s / self.control_dt_s
+        if abs(delay - round(delay)) > 1e-6 * max(1.0, delay):
+            raise ValueError(
+                f"plant.command_delay_s ({self.plant.command_delay_s}) must be a whole multiple of control_dt_s "
+                f"({self.control_dt_s}): the commands change once a control period"
+            )
         return self
 
     @model_validator(mode="before")

@@ -11,7 +11,10 @@ from blfquad.control.boundary import BP_SIZE, boundary_params
 from blfquad.control.command_filter import FP_SIZE, filter_params
 from blfquad.control.quantizer import QT_SIZE, quantizer_table
 from blfquad.plant import sensing as sn
+from blfquad.plant.native import command_ring_size
 from blfquad.plant.params import (
+    P_CMD_DELAY,
+    P_CMD_RING,
     P_FAULT_EFF,
     P_FAULT_ROTOR,
     P_FAULT_T,
@@ -123,6 +126,8 @@ def plant_vector(cfg: Config) -> np.ndarray:
     pp[P_FAULT_EFF] = pl.rotor_fault_effectiveness
     pp[P_MOTOR_TAU_DOWN] = pl.motor_tau_down_s
     pp[P_LAG_SPEED] = 1.0 if pl.motor_lag_on == "speed" else 0.0
+    pp[P_CMD_DELAY] = command_delay_steps(cfg)
+    pp[P_CMD_RING] = sn.aux_size(latency_steps(cfg))  # after the sensor's state (initial_aux)
     se = cfg.sensor
     sp = pp[P_SENS : P_SENS + sn.SP_SIZE]
     sp[sn.SP_KIND] = sn.KIND_MOCAP if se.kind == "mocap" else sn.KIND_IDEAL
@@ -143,10 +148,22 @@ def latency_steps(cfg: Config) -> int:
     return int(round(cfg.sensor.position_latency_s / cfg.control_dt_s))
 
 
+def command_delay_steps(cfg: Config) -> int:
+    """The rotor commands' transport delay in whole control intervals (``plant.command_delay_s``, rounded)."""
+    return int(round(cfg.plant.command_delay_s / cfg.control_dt_s))
+
+
 def initial_aux(cfg: Config) -> np.ndarray:
-    """The plant's auxiliary state: rotor forces at hover, then the sensor state."""
-    aux = np.zeros(sn.aux_size(latency_steps(cfg)))
-    aux[sn.AUX_F : sn.AUX_F + 4] = vehicle(cfg.plant).hover_thrust_per_rotor
+    """The plant's auxiliary state: rotor forces at hover, then the sensor state, then (with a transport delay
+    of the commands) the commands' ring, filled with hover (plant/native.py ``delayed_commands``)."""
+    n_sensor = sn.aux_size(latency_steps(cfg))
+    d = command_delay_steps(cfg)
+    aux = np.zeros(n_sensor + command_ring_size(d))
+    hover = vehicle(cfg.plant).hover_thrust_per_rotor
+    aux[sn.AUX_F : sn.AUX_F + 4] = hover
+    if d:
+        ring = aux[n_sensor + 1 :].reshape(d + 1, 4)  # the command in effect, then the d slots
+        ring[:] = hover
     return aux
 
 
