@@ -79,6 +79,7 @@ nav:
       - Actuation targets: actuation-targets.md
       - Actuation on held-out draws: actuation-heldout.md
       - Actuation ablation: actuation-ablation.md
+      - "Actuation: the theorem's constants": actuation-theorem-numbers.md
       - Predictions (2026-12-22): predictions/2026-12-22-actuation.md
       - Their results: predictions/2026-12-22-actuation-results.md
   - API reference:

@@ -11,14 +11,17 @@ Cases (every controller on the same cases and draws):
   lag on the thrust or on the rotor speed drawn (:data:`MC_VARY`; ``--mc-extra`` adds draws): the share of runs ok
   (status ok, no raw or compensated violation), the diverged runs and the runs that saturated a rotor at least once;
 - **grids**: 20-s flights of `paper` at a rotor lag of 120 and 150 ms, `mocap` at a position latency of 40, 60
-  and 80 ms, `paper` at a reference period of 5 s and with the disturbance x20, and a light vehicle (1.0 kg
-  against 1.2) with 20 ms of latency: the status of each;
+  and 80 ms, `paper` at a reference period of 5 s and with the disturbance x20, a light vehicle (1.0 kg
+  against 1.2) with 20 ms of latency, `hardware-like` with a 20-ms transport delay of the commands, and two
+  mid-flight disturbances on `paper` (a gust and a step at 10 s): the status of each;
+- **lag x latency**: `mocap` at rotor lags of 30, 60, 90 ms and latencies of 0, 20, 40 ms, three noise seeds each;
 - **kept**: the ideal plant's RMSVTE (x, y, z against ftaqc's, psi against pid's), the 8-s period and a start
   0.5 m off, 60 s.
 
 Columns: the registered controllers, and ftaqc-lag with keys undone (:data:`VARIANTS`): ``ftaqc-lag (before)`` is
 today's ftaqc-lag with the four changes of the actuation issue undone; ``--ablation`` flies ftaqc-lag with each one
-undone alone (docs/actuation-ablation.md).
+undone alone, the off-by-default options switched on, ftaqc reduced to ftaqc plus the governor, and se3
+(docs/actuation-ablation.md).
 
 Usage: python scripts/actuation_targets.py [--out DIR] [--runs 500] [--seed 21] [--docs] [--ablation]
        [--controllers a,b] [--mc-extra K=SPEC]
@@ -41,8 +44,15 @@ BEFORE = [f"{_L}actuator_filter_wn=150", f"{_L}rate_bandwidth=[10.0,10.0,60.0,12
           f"{_L}rotor_allocation=false", f"{_L}barrier_floor=1e-9"]  # fmt: skip
 # a column: a controller flown with extra keys (today's code throughout: the design before the actuation issue is
 # today's ftaqc-lag with its four changes undone; the ablation undoes one at a time)
+# ftaqc-lag reduced to ftaqc plus the start-up governor: ftaqc's gains, no actuator step (tau_n = 0), no
+# predictor, eq. 37's own delta, no allocation, ftaqc's floor (control/ftaqc_lag.py: with all of it off it is ftaqc)
+GOVERNOR_ONLY = [f"{_L}k1=[3.0,3.0,3.0,2.0,2.0,1.5]", f"{_L}k2=[2.0,2.0,2.5,2.0,2.0,1.5]",
+                 f"{_L}gamma=[6.0,6.0,6.0,6.0,6.0,6.0]", f"{_L}rate_bandwidth=[0.0,0.0,0.0,0.0,0.0,0.0]",
+                 f"{_L}phi2_scale=[1.0,1.0,1.0,1.0,1.0,1.0]", f"{_L}predictor=false", "nominal.motor_tau_s=0",
+                 "nominal.sensing_delay_s=0", f"{_L}rotor_allocation=false", f"{_L}barrier_floor=1e-9"]  # fmt: skip
 VARIANTS: dict[str, tuple[str, list[str]]] = {
     "ftaqc-lag (before)": ("ftaqc-lag", BEFORE),
+    "ftaqc + governor only": ("ftaqc-lag", GOVERNOR_ONLY),
     "without allocation": ("ftaqc-lag", [f"{_L}rotor_allocation=false"]),
     "without barrier floor": ("ftaqc-lag", [f"{_L}barrier_floor=1e-9"]),
     "actuator filter 150 rad/s": ("ftaqc-lag", [f"{_L}actuator_filter_wn=150"]),
@@ -50,8 +60,14 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
     "with the K h floor 0.5": ("ftaqc-lag", [f"{_L}kh_max=0.5"]),
     "certainty-equivalent x, y, z": ("ftaqc-lag", [f"{_L}certainty=[true,true,true,false,false,false]",
                                                    f"{_L}bias_gain=[2.0,2.0,2.0,0.0,0.0,0.0]"]),  # fmt: skip
+    # item 11 (off in the presets): the tilt of eqs. 49-50 against g + z_d'' (T_m 1 us: at once), or a slow m / m_n
+    "with item 11's tilt on g + z_d''": ("ftaqc-lag", [f"{_L}mass_ratio_s=1e-6"]),
+    "with item 11, T_m 2 s": ("ftaqc-lag", [f"{_L}mass_ratio_s=2.0"]),
+    # what the theorem's necessary condition asks (docs/actuation.md): delta_max 0.1 on x, y; and K h <= 0.5 too
+    "delta_max 0.1 on x, y": ("ftaqc-lag", [f"{_L}delta_max=[0.1,0.1,0.1,0.1,0.1,0.1]"]),
+    "delta_max 0.1 and K h 0.5": ("ftaqc-lag", [f"{_L}delta_max=[0.1,0.1,0.1,0.1,0.1,0.1]", f"{_L}kh_max=0.5"]),
 }
-ABLATION = ("ftaqc-lag", *(k for k in VARIANTS if k != "ftaqc-lag (before)"), "ftaqc-lag (before)")
+ABLATION = ("ftaqc-lag", *(k for k in VARIANTS if k != "ftaqc-lag (before)"), "ftaqc-lag (before)", "se3")
 
 
 def resolve_column(column: str) -> tuple[str, list[str]]:
@@ -62,9 +78,11 @@ MC_VARY = [
     "plant.mass=uniform:0.9:1.6",
     "disturbance.scale=uniform:0.5:3",
     "sensor.position_latency_s=uniform:0:0.03",
-    # the actuators unlike the controllers' model (plant options): a spin-down of its own, the lag on the speed
+    # the actuators unlike the controllers' model (plant options): a spin-down of its own, the lag on the speed, a
+    # transport delay of the commands (whole control periods)
     "plant.motor_tau_down_s=uniform:0.005:0.06",
     'plant.motor_lag_on=choice:"thrust","speed"',
+    "plant.command_delay_s=choice:0,0.002,0.005,0.01",
 ]
 GRIDS = {
     "lag 120 ms": ("paper", ["plant.motor_tau_s=0.12"]),
@@ -75,7 +93,16 @@ GRIDS = {
     "period 5 s": ("paper", ["reference.period_s=5"]),
     "disturbance x20": ("paper", ["disturbance.scale=20"]),
     "light 1.0 kg, latency 20 ms": ("mocap", ["plant.mass=1.0", "sensor.position_latency_s=0.02"]),
+    "command delay 20 ms": ("hardware-like", ["plant.command_delay_s=0.02"]),
+    # mid-flight, where a start-up governor cannot help: a 1-s gust and a step of force and moment at 10 s
+    "gust 4 m/s^2 at 10 s": ("paper", ['disturbance.kind="gust"', "disturbance.gust=[4.0,0.0,2.0]",
+                                       "disturbance.gust_time_s=10"]),
+    "step at 10 s": ("paper", ['disturbance.kind="step"', "disturbance.step=[2.0,0.0,1.0,0.0,2.0,0.0]",
+                               "disturbance.step_time_s=10"]),
 }
+# lag x latency on `mocap`, each cell with three noise seeds (20 s)
+LAG_LATENCY = [(lag, lat) for lag in (0.03, 0.06, 0.09) for lat in (0.0, 0.02, 0.04)]
+NOISE_SEEDS = (0, 1, 2)
 AXES4 = ("x", "y", "z", "psi")
 TITLE = "Actuation: chatter, saturation, divergence (every controller, today's code)"
 
@@ -143,6 +170,14 @@ def collect(controllers: list[str], runs: int, extra: list[str], out: Path, seed
     print("chatter done", flush=True)
     doc["grids"] = {name: {c: flight(s, c, [*sets, "duration_s=20"]) for c in controllers}
                     for name, (s, sets) in GRIDS.items()}  # fmt: skip
+    doc["lag_latency"] = {
+        f"lag {1000 * lag:.0f} ms, latency {1000 * lat:.0f} ms": {
+            c: [flight("mocap", c, [f"plant.motor_tau_s={lag}", f"sensor.position_latency_s={lat}", f"seed={s}",
+                                    "duration_s=20"]) for s in NOISE_SEEDS]
+            for c in controllers
+        }
+        for lag, lat in LAG_LATENCY
+    }  # fmt: skip
     print("grids done", flush=True)
     doc["kept"] = {
         "period 8 s": {c: flight("paper", c, ["reference.period_s=8"]) for c in controllers},
@@ -209,6 +244,17 @@ def markdown(doc: dict) -> str:
         lines.append(f"| {name} | " + " | ".join(st(per[c]) for c in cs) + " |")
     for name, per in doc["kept"].items():
         lines.append(f"| {name} (60 s) | " + " | ".join(st(per[c]) for c in cs) + " |")
+    if doc.get("lag_latency"):
+        lines += ["", f"## Lag x latency on `mocap` (20 s, noise seeds {', '.join(map(str, NOISE_SEEDS))}): ok / "
+                  "violated / diverged", "", head]  # fmt: skip
+        for name, per in doc["lag_latency"].items():
+            cells = []
+            for c in cs:
+                rs = per[c]
+                n_ok = sum(r["status"] == "ok" and r.get("ok", False) for r in rs)
+                n_div = sum(r["status"] == "diverged" for r in rs)
+                cells.append(f"{n_ok} / {len(rs) - n_ok - n_div} / {n_div}")
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
     paper = doc["chatter"]["paper"]
     lines += ["", "## The ideal plant's RMSVTE (`paper`, 60 s)", "", head]
     for a in AXES4:

@@ -174,3 +174,13 @@ def test_a_rotor_losing_a_fifth_of_its_thrust_keeps_both_barriers():
     """The rotor-loss preset (rotor 1 at 80 % from 20 s): eq. 32 with the small gamma on the attitude channels
     learns the constant moment the fault leaves (with Table 2's gamma the flight diverges at 21.3 s)."""
     assert_clean(fly(["duration_s=26"], scenario="rotor-loss"))
+
+
+def test_item_11_the_tilt_on_the_models_vertical_acceleration_acts_and_flies():
+    """mass_ratio_s > 0 scales u_1, u_2 by the estimated m / m_n before eqs. 49-50: another flight, still ok on a
+    lighter vehicle (off in the presets: docs/actuation.md has its figures)."""
+    base = ["duration_s=4", "plant.mass=1.0"]
+    a = simulate("paper", "ftaqc-lag", sets=base, log=False)
+    b = simulate("paper", "ftaqc-lag", sets=[*base, "controller.ftaqc-lag.mass_ratio_s=1e-6"], log=False)
+    assert a.status == b.status == "ok"
+    assert a.metrics["x"]["rmsvte"] != b.metrics["x"]["rmsvte"]

@@ -41,7 +41,8 @@ alone, there):
    step h, gives the sampled pole 1 - K h; delta_i is floored so that K h <= kh_max (:func:`sampled_floor`).
    Measured: it halves the rotors' total variation on `paper` but costs z accuracy (off in the presets).
 8. **Rotor allocation within the limits** (``rotor_allocation``): U_1..U_4 are made feasible for the nominal
-   rotors before they are sent, the thrust first, then roll and pitch, then yaw (control/allocation.py), and
+   rotors before they are sent, roll and pitch first, the thrust shifted into the room they leave, yaw last
+   (control/allocation.py, PX4's mixer's priorities), and
    what was not delivered enters q_2 as item 2's difference does. No rotor is asked for less than f_min or
    more than f_max. On in the presets.
 9. **A certainty-equivalent eq. 37** (``certainty`` per channel, with a bias estimate ``bias_gain``):
@@ -51,6 +52,12 @@ alone, there):
 10. **A floor on the barrier denominators** (``barrier_floor``): (Phi^2 - z^2) / Phi^2 >= floor inside the
     laws, so that past a breach the gains grow at most 1 / floor times and the flight goes on violated instead
     of overflowing (ftaqc keeps its 1e-9). On in the presets (0.05).
+
+11. **The tilt against the model's vertical acceleration** (``mass_ratio_s`` = T_m > 0): u_1, u_2 are scaled by
+    an estimate r of m / m_n, low-passed from u_3 / (g + z_d'') with the time constant T_m, before eqs. 49-50.
+    At T_m -> 0 the tilt is arctan(u_1 / (g + z_d'')): the thrust's z-channel swings no longer modulate phi_d,
+    theta_d, and the x, y loop gain no longer grows by m_n / m on a lighter vehicle. Measured in
+    docs/actuation.md (off in the presets).
 
 The presets also lower the actuator filter (150 -> 60 rad/s: the lead's high-frequency gain tau_n w_f from 6.75
 to 2.7) and the x, y rate loops (10 -> 5 rad/s), docs/actuation.md.
@@ -76,6 +83,7 @@ from blfquad.control.common import (
     H_G,
     H_U1MAX,
     H_U1MIN,
+    H_U3MIN,
     H_VEH,
     OUT_F,
     OUT_U,
@@ -92,6 +100,7 @@ from blfquad.plant.params import P_B, P_FMAX, P_FMIN, P_JXX, P_JYY, P_JZZ, P_K, 
 from blfquad.scenarios.fields import NonNeg, NonNegVec6, PosFloat, PosVec6
 from blfquad.vectors import (
     REF_AX,
+    REF_AZ,
     REF_PSI,
     REF_PSI_DOT,
     REF_VX,
@@ -132,16 +141,18 @@ PARAMS = Layout(
         ("WRATE", 6, "6 x rate-loop bandwidth omega_i of item 4's delta_i rule [rad/s] (0: eq. 37's delta_i)"),
         ("DMAX", 6, "6 caps of that delta_i (the residual of eq. 41) [1]"),
         ("KHMAX", 1, "item 7: the largest slope K of eq. 37 times the control step, K h [1] (0: no floor)"),
-        ("ALLOC", 1, "item 8: 1 to allocate U_1..U_4 within the nominal rotor limits (thrust first) [flag]"),
+        ("ALLOC", 1, "item 8: 1 to allocate U_1..U_4 within the nominal rotor limits (roll, pitch first) [flag]"),
         ("LAW", 6, "item 9, per channel: 0 eq. 37 as printed, 1 u = -Delta - b_i + kappa u_37 [flag]"),
         ("BGAIN", 6, "item 9: the bias estimate's gain gamma_b in b_i' = gamma_b eta_i [1/s]"),
         ("BMAX", 6, "item 9: its bound |b_i| <= b_max (projection) [channel units: m/s^2, rad/s^2]"),
+        ("MRATIO_T", 1, "item 11: the mass-ratio estimate's time constant T_m [s] (0: eqs. 49-50 on u_3 alone)"),
+        ("MRATIO_A", 1, "item 11: its update factor 1 - exp(-h / T_m) [1]"),
     ],
     size="A_SIZE",
 )
 (
     A_TAUN, A_EA, A_K3, A_Q2C, A_SATM, A_ND, A_AG, A_TMIN, A_TMAX, A_FP, A_WRATE, A_DMAX, A_KHMAX, A_ALLOC, A_LAW,
-    A_BGAIN, A_BMAX, A_SIZE
+    A_BGAIN, A_BMAX, A_MRATIO_T, A_MRATIO_A, A_SIZE
 ) = PARAMS.offsets()
 PARAMS.check(globals())
 
@@ -160,10 +171,11 @@ STATE = Layout(
         ("GOV", 18, "3 x 6 coefficients of the governor's offset polynomial o_j(s), s = t / T_g [m]"),
         ("TG", 1, "the governor's duration T_g, sized at the first sample [s]"),
         ("BIAS", 6, "item 9: the bias estimates b_i [channel units]"),
+        ("RHAT", 1, "item 11: the estimate of the true-to-nominal mass ratio m / m_n [1]"),
     ],
     size="BS_SIZE",
 )
-(B_A, B_FS, B_INIT, B_RING, B_HEAD, B_PM_POS, B_PM_VEL, B_GOV, B_TG, B_BIAS, BS_SIZE) = STATE.offsets()
+(B_A, B_FS, B_INIT, B_RING, B_HEAD, B_PM_POS, B_PM_VEL, B_GOV, B_TG, B_BIAS, B_RHAT, BS_SIZE) = STATE.offsets()
 STATE.check(globals())
 
 
@@ -189,7 +201,7 @@ class FtaqcLagGains(ft.FtaqcGains):
         0.0, description="item 7: eq. 37's slope K times the control step h stays <= this (0: no floor on delta_i)"
     )
     rotor_allocation: bool = Field(
-        False, description="item 8: U_1..U_4 allocated within the nominal rotor limits, thrust first, yaw last"
+        False, description="item 8: U_1..U_4 allocated within the nominal rotor limits, roll and pitch first, yaw last"
     )
     certainty: list[bool] = Field(
         [False] * 6,
@@ -200,6 +212,11 @@ class FtaqcLagGains(ft.FtaqcGains):
     )
     bias_gain: NonNegVec6 = Field([0.0] * 6, description="1/s, item 9: b_i' = gamma_b eta_i, the bias estimate")
     bias_max: PosVec6 = Field([5.0] * 6, description="item 9: |b_i| <= b_max (channel units)")
+    mass_ratio_s: NonNeg = Field(
+        0.0,
+        description="s, item 11: time constant T_m of the estimate r of m / m_n from u_3 / (g + z_d''); u_1, u_2 "
+        "are scaled by r before eqs. 49-50, so the x, y loop gain does not grow with m_n / m (0: off)",
+    )
     barrier_floor: float = Field(
         1e-9, gt=0.0, lt=1.0, description="item 10: floor on (Phi^2 - z^2) / Phi^2 in the laws: past the barrier the "
         "gains stay at most 1/floor times their value at z = 0 (ftaqc: 1e-9, a numerical guard)",
@@ -231,6 +248,8 @@ def pack_ftaqc_lag(header: np.ndarray, g, cfg) -> np.ndarray:
     cp[A_BGAIN : A_BGAIN + 6] = g.bias_gain
     cp[A_BMAX : A_BMAX + 6] = g.bias_max
     cp[ft.F_BEPS] = g.barrier_floor
+    cp[A_MRATIO_T] = g.mass_ratio_s
+    cp[A_MRATIO_A] = 1.0 - math.exp(-h / g.mass_ratio_s) if g.mass_ratio_s > 0.0 else 0.0
     if g.kh_max >= 1.0:
         raise ConfigError(f"controller.ftaqc-lag.kh_max: must be in [0, 1) (the sampled pole 1 - K h), got {g.kh_max}")
     for k in range(4):
@@ -421,7 +440,7 @@ def update_actuator_model(cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> No
 @hot(forceinline=True)
 def allocate_sent(bx: float, by: float, bz: float, cp: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """Item 8: the sent U_1..U_4 (out[OUT_U:]) made feasible for the nominal rotors (control/allocation.py: the
-    thrust first, then roll and pitch, then yaw), the rotor commands out[OUT_F:] with them; what was not
+    roll and pitch first, the thrust shifted, yaw last), the rotor commands out[OUT_F:] with them; what was not
     delivered, U' - U, enters q_2 as the actuator filter's difference does (item 2), the thrust's along the
     measured body z axis."""
     u1, u2, u3, u4 = out[OUT_U], out[OUT_U + 1], out[OUT_U + 2], out[OUT_U + 3]
@@ -506,6 +525,7 @@ def ftaqc_lag_step(
     """One control sample of ``ftaqc-lag`` (items 1-6 of the module docstring around ftaqc's channel law)."""
     if cs[B_INIT] == 0.0:  # the thrust model starts at hover, as the plant does
         cs[B_A] = cp[H_G]
+        cs[B_RHAT] = 1.0  # item 11: the nominal mass until u_3 says otherwise
         cs[B_INIT] = 1.0
     predict(meas, cp, cs)
     if cp[A_AG] > 0.0 and t == 0.0:
@@ -521,6 +541,10 @@ def ftaqc_lag_step(
     ux = lag_channel(np.int64(0), t, (px, vx, ref[REF_X] + ox, ref[REF_VX] + oxd, 0.0), cp, cs, out, abs(ox))
     uy = lag_channel(np.int64(1), t, (py, vy, ref[REF_Y] + oy, ref[REF_VY] + oyd, 0.0), cp, cs, out, abs(oy))
     uz = lag_channel(np.int64(2), t, (pz, vz, ref[REF_Z] + oz, ref[REF_VZ] + ozd, g_ff), cp, cs, out, abs(oz))
+    if cp[A_MRATIO_T] > 0.0:  # item 11: u_1, u_2 scaled by the estimated mass ratio before eqs. 49-50
+        r = max(uz, cp[H_U3MIN]) / max(cp[H_G] + ref[REF_AZ], cp[H_U3MIN])
+        cs[B_RHAT] += cp[A_MRATIO_A] * (min(max(r, 0.5), 2.0) - cs[B_RHAT])
+        ux, uy = ux * cs[B_RHAT], uy * cs[B_RHAT]
     v1, phi_d, theta_d, phi_d_dot, theta_d_dot, _, _ = position_stage(ux, uy, uz, ref[REF_PSI], cp, cs, out)
     roll = (meas[X_PHI], meas[X_PHI_DOT], phi_d, phi_d_dot, 0.0)
     pitch = (meas[X_THETA], meas[X_THETA_DOT], theta_d, theta_d_dot, 0.0)
