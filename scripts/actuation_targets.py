@@ -63,6 +63,10 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
     # item 11 (off in the presets): the tilt of eqs. 49-50 against g + z_d'' (T_m 1 us: at once), or a slow m / m_n
     "with item 11's tilt on g + z_d''": ("ftaqc-lag", [f"{_L}mass_ratio_s=1e-6"]),
     "with item 11, T_m 2 s": ("ftaqc-lag", [f"{_L}mass_ratio_s=2.0"]),
+    # item 12 (off in the presets): Farrell's magnitude- and rate-limited actuator filter, with the allocation and
+    # instead of it
+    "with Farrell's filter": ("ftaqc-lag", [f"{_L}actuator_limits=true"]),
+    "Farrell's filter, no allocation": ("ftaqc-lag", [f"{_L}actuator_limits=true", f"{_L}rotor_allocation=false"]),
     # what the theorem's necessary condition asks (docs/actuation.md): delta_max 0.1 on x, y; and K h <= 0.5 too
     "delta_max 0.1 on x, y": ("ftaqc-lag", [f"{_L}delta_max=[0.1,0.1,0.1,0.1,0.1,0.1]"]),
     "delta_max 0.1 and K h 0.5": ("ftaqc-lag", [f"{_L}delta_max=[0.1,0.1,0.1,0.1,0.1,0.1]", f"{_L}kh_max=0.5"]),

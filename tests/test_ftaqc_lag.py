@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from blfquad.control.command_filter import FS_INIT, FS_XI, FS_XIDOT
 from blfquad.scenarios.loader import build_config
 from blfquad.simulation import engine as en
 from blfquad.simulation.runner import simulate
@@ -184,3 +185,49 @@ def test_item_11_the_tilt_on_the_models_vertical_acceleration_acts_and_flies():
     b = simulate("paper", "ftaqc-lag", sets=[*base, "controller.ftaqc-lag.mass_ratio_s=1e-6"], log=False)
     assert a.status == b.status == "ok"
     assert a.metrics["x"]["rmsvte"] != b.metrics["x"]["rmsvte"]
+
+
+def _limited_filter():
+    """ftaqc-lag packed with item 12 on (the paper preset), and its state."""
+    from blfquad.scenarios.loader import controller_gains
+    from blfquad.simulation.build import pack
+
+    cfg = build_config("paper", ["controller.ftaqc-lag.actuator_limits=true"])
+    p = pack(cfg, "ftaqc-lag", controller_gains(cfg.controller, "ftaqc-lag"))
+    return p.cp, p.cs.copy()
+
+
+def test_item_12_the_limited_filter_keeps_its_output_and_rate_within_the_limits():
+    """A step far beyond the thrust's range: xi settles at the upper magnitude limit and xi' never exceeds the
+    rate limit (Farrell et al.'s filter); the limits are the nominal rotors' (4 f_max / m, range / tau_n)."""
+    from blfquad.control import ftaqc_lag as fl
+    from blfquad.plant.params import Vehicle
+
+    cp, cs = _limited_filter()
+    v = Vehicle()
+    assert cp[fl.A_FHI] == pytest.approx(4 * v.rotor_thrust_max / v.mass)
+    o_fs = fl.B_FS
+    cs[o_fs + FS_XI], cs[o_fs + FS_XIDOT], cs[o_fs + FS_INIT] = 9.81, 0.0, 1.0
+    rates = []
+    for _ in range(3000):
+        fl.limited_filter_advance(0, 1e3, cp, cs, o_fs)
+        rates.append(cs[o_fs + FS_XIDOT])
+    assert max(rates) <= cp[fl.A_FRATE] * (1 + 1e-12)
+    assert cs[o_fs + FS_XI] == pytest.approx(cp[fl.A_FHI], rel=1e-6)
+
+
+def test_item_12_unlimited_the_filter_is_eq_19s():
+    """Inside the limits the limited filter is the eq. 19 filter (the exact one of command_filter.py) up to its
+    hold on the rate command: a small step agrees to 1 % of its size."""
+    from blfquad.control import ftaqc_lag as fl
+    from blfquad.control.command_filter import filter_advance_at
+
+    cp, cs = _limited_filter()
+    a, b = cs.copy(), cs.copy()
+    o_fs = fl.B_FS
+    for s in (a, b):
+        s[o_fs + FS_XI], s[o_fs + FS_XIDOT], s[o_fs + FS_INIT] = 9.81, 0.0, 1.0
+    for _ in range(200):
+        fl.limited_filter_advance(0, 9.91, cp, a, o_fs)
+        filter_advance_at(9.91, cp, fl.A_FP, b, o_fs)
+        assert abs(a[o_fs + FS_XI] - b[o_fs + FS_XI]) < 0.01 * 0.1

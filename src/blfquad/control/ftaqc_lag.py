@@ -58,6 +58,10 @@ alone, there):
     At T_m -> 0 the tilt is arctan(u_1 / (g + z_d'')): the thrust's z-channel swings no longer modulate phi_d,
     theta_d, and the x, y loop gain no longer grows by m_n / m on a lighter vehicle. Measured in
     docs/actuation.md (off in the presets).
+12. **Farrell's command filter on the actuator** (``actuator_limits``): the actuator filter of item 1 limited in
+    magnitude (the nominal rotors' range) and in rate (the range in tau_n), xi'' = 2 zeta w (S_R(w / (2 zeta)
+    (S_M(v) - xi)) - xi'), with xi - v compensated in q_2 as item 2 does (command-filtered backstepping,
+    Farrell, Polycarpou, Sharma and Dong, IEEE TAC 2009). Measured in docs/actuation.md (off in the presets).
 
 The presets also lower the actuator filter (150 -> 60 rad/s: the lead's high-frequency gain tau_n w_f from 6.75
 to 2.7) and the x, y rate loops (10 -> 5 rad/s), docs/actuation.md.
@@ -76,7 +80,17 @@ from pydantic import Field
 from blfquad.compiled import hot
 from blfquad.control import ftaqc as ft
 from blfquad.control.allocation import allocate
-from blfquad.control.command_filter import FP_SIZE, FS_SIZE, filter_advance_at, filter_output_at, filter_params
+from blfquad.control.command_filter import (
+    FP_DAMPING,
+    FP_SIZE,
+    FP_WN,
+    FS_SIZE,
+    FS_XI,
+    FS_XIDOT,
+    filter_advance_at,
+    filter_output_at,
+    filter_params,
+)
 from blfquad.control.common import (
     H_BSCALE2,
     H_DT,
@@ -147,12 +161,17 @@ PARAMS = Layout(
         ("BMAX", 6, "item 9: its bound |b_i| <= b_max (projection) [channel units: m/s^2, rad/s^2]"),
         ("MRATIO_T", 1, "item 11: the mass-ratio estimate's time constant T_m [s] (0: eqs. 49-50 on u_3 alone)"),
         ("MRATIO_A", 1, "item 11: its update factor 1 - exp(-h / T_m) [1]"),
+        ("FLIM", 1, "item 12: 1 for the magnitude- and rate-limited actuator filter (Farrell et al. 2009) [flag]"),
+        ("FLO", 4, "item 12: lower magnitude limits of U_1, u_4, u_5, u_6 [m/s^2, then rad/s^2]"),
+        ("FHI", 4, "item 12: the upper limits [m/s^2, then rad/s^2]"),
+        ("FRATE", 4, "item 12: the rate limits [m/s^3, then rad/s^3]"),
+        ("FDEC", 1, "item 12: exp(-2 zeta w_f h), the exact update of the limited filter's rate state [1]"),
     ],
     size="A_SIZE",
 )
 (
     A_TAUN, A_EA, A_K3, A_Q2C, A_SATM, A_ND, A_AG, A_TMIN, A_TMAX, A_FP, A_WRATE, A_DMAX, A_KHMAX, A_ALLOC, A_LAW,
-    A_BGAIN, A_BMAX, A_MRATIO_T, A_MRATIO_A, A_SIZE
+    A_BGAIN, A_BMAX, A_MRATIO_T, A_MRATIO_A, A_FLIM, A_FLO, A_FHI, A_FRATE, A_FDEC, A_SIZE
 ) = PARAMS.offsets()
 PARAMS.check(globals())
 
@@ -217,6 +236,12 @@ class FtaqcLagGains(ft.FtaqcGains):
         description="s, item 11: time constant T_m of the estimate r of m / m_n from u_3 / (g + z_d''); u_1, u_2 "
         "are scaled by r before eqs. 49-50, so the x, y loop gain does not grow with m_n / m (0: off)",
     )
+    actuator_limits: bool = Field(
+        False,
+        description="item 12: the actuator filter limited in magnitude (the nominal rotors' range: U_1 whole, each "
+        "torque with the thrust at hover) and rate (the full range in tau_n), its difference to v compensated in q_2 "
+        "(command-filtered backstepping, Farrell, Polycarpou, Sharma and Dong, IEEE TAC 2009)",
+    )
     barrier_floor: float = Field(
         1e-9, gt=0.0, lt=1.0, description="item 10: floor on (Phi^2 - z^2) / Phi^2 in the laws: past the barrier the "
         "gains stay at most 1/floor times their value at z = 0 (ftaqc: 1e-9, a numerical guard)",
@@ -249,6 +274,8 @@ def pack_ftaqc_lag(header: np.ndarray, g, cfg) -> np.ndarray:
     cp[A_BMAX : A_BMAX + 6] = g.bias_max
     cp[ft.F_BEPS] = g.barrier_floor
     cp[A_MRATIO_T] = g.mass_ratio_s
+    if g.actuator_limits and tau_n > 0.0:
+        pack_filter_limits(cp, g, tau_n, h)
     cp[A_MRATIO_A] = 1.0 - math.exp(-h / g.mass_ratio_s) if g.mass_ratio_s > 0.0 else 0.0
     if g.kh_max >= 1.0:
         raise ConfigError(f"controller.ftaqc-lag.kh_max: must be in [0, 1) (the sampled pole 1 - K h), got {g.kh_max}")
@@ -259,6 +286,27 @@ def pack_ftaqc_lag(header: np.ndarray, g, cfg) -> np.ndarray:
     cp[A_WRATE : A_WRATE + 6] = g.rate_bandwidth
     cp[A_DMAX : A_DMAX + 6] = g.delta_max
     return cp
+
+
+def pack_filter_limits(cp: np.ndarray, g, tau_n: float, h: float) -> None:
+    """Item 12's limits from the nominal vehicle (the header's H_VEH block): U_1 within 4 [f_min, f_max] / m; each
+    torque input within what the rotors give with the thrust at hover, 4 l d / J_xx, 4 l d / J_yy, 4 (b/k) d / J_zz
+    with d = min(f_max - f_h, f_h - f_min); every rate within the whole range in tau_n (a first-order rotor slews
+    its range (f_max - f_min) in about tau_n)."""
+    v = H_VEH
+    m, arm, fmin, fmax = cp[v + P_M], cp[v + P_L], cp[v + P_FMIN], cp[v + P_FMAX]
+    ratio = cp[v + P_B] / cp[v + P_K]
+    fh = m * cp[H_G] / 4.0
+    d = max(min(fmax - fh, fh - fmin), 0.0)
+    gains = (4.0 / m, 4.0 * arm / cp[v + P_JXX], 4.0 * arm / cp[v + P_JYY], 4.0 * ratio / cp[v + P_JZZ])
+    cp[A_FLIM] = 1.0
+    cp[A_FLO] = gains[0] * fmin
+    cp[A_FHI] = gains[0] * fmax
+    for k in range(1, 4):
+        cp[A_FLO + k], cp[A_FHI + k] = -gains[k] * d, gains[k] * d
+    for k in range(4):
+        cp[A_FRATE + k] = gains[k] * (fmax - fmin) / tau_n
+    cp[A_FDEC] = math.exp(-2.0 * g.actuator_filter_damping * g.actuator_filter_wn * h)
 
 
 LEAD_NOISE_GAIN = 2.7  # the actuator lead's high-frequency gain tau_n w_f the presets allow (docs/actuation.md)
@@ -404,8 +452,29 @@ def actuator_lead(k: int, v: float, cp: np.ndarray, cs: np.ndarray) -> tuple[flo
     xi3, xi3_dot = filter_output_at(v, cs, o_fs)
     z3 = cs[B_A + k] - xi3
     u = cs[B_A + k] + cp[A_TAUN] * (xi3_dot - cp[A_K3] * z3)
-    filter_advance_at(v, cp, A_FP + k * FP_SIZE, cs, o_fs)
+    if cp[A_FLIM] != 0.0:
+        limited_filter_advance(k, v, cp, cs, o_fs)
+    else:
+        filter_advance_at(v, cp, A_FP + k * FP_SIZE, cs, o_fs)
     return u, xi3 - v
+
+
+@hot(inline="always")
+def limited_filter_advance(k: int, v: float, cp: np.ndarray, cs: np.ndarray, o_fs: int) -> None:
+    """Item 12: one step of the magnitude- and rate-limited second-order filter of command-filtered backstepping
+    (Farrell, Polycarpou, Sharma and Dong, IEEE TAC 2009), xi'' = 2 zeta w (S_R(w / (2 zeta) (S_M(v) - xi)) -
+    xi'): the rate command r = S_R(...) held over the step, the rate state's first-order lag updated exactly and
+    xi integrated with it. Unlimited, it is the eq. 19 filter (xi'' = w^2 (v - xi) - 2 zeta w xi'), discretized
+    by the hold on r instead of exactly."""
+    o = A_FP + k * FP_SIZE
+    wn, damping = cp[o + FP_WN], cp[o + FP_DAMPING]
+    vm = min(max(v, cp[A_FLO + k]), cp[A_FHI + k])
+    xi, xd = cs[o_fs + FS_XI], cs[o_fs + FS_XIDOT]
+    rate = cp[A_FRATE + k]
+    r = min(max(0.5 * wn / damping * (vm - xi), -rate), rate)
+    dec = cp[A_FDEC]
+    cs[o_fs + FS_XI] = xi + r * cp[H_DT] + (xd - r) * (1.0 - dec) / (2.0 * damping * wn)
+    cs[o_fs + FS_XIDOT] = r + (xd - r) * dec
 
 
 @hot(forceinline=True)
