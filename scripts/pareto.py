@@ -114,6 +114,14 @@ def table(s: dict, n: int, seed: int) -> str:
         lines.append(f"| {c} | {r['ok']} of {r['trials']} | {r['on_front']} | {r['on_front_2']} "
                      f"| {f(r['best_pos'], '.4f')} | {f(r['best_u1_std'], '.3f')} | {f(r['best_margin'], '.3f')} "
                      f"| {pre} |")  # fmt: skip
+    r, others = s["rows"]["ftaqc-lag"], {c: v for c, v in s["rows"].items() if c != "ftaqc-lag"}
+    smooth = min(others.items(), key=lambda kv: kv[1]["best_u1_std"] or math.inf)
+    lines += ["", f"Where ftaqc-lag stands: {r['on_front']} of its {r['ok']} ok trials are on the three-objective "
+              f"front ({max(v['on_front'] for v in others.values())} at most for any other controller), "
+              f"{r['on_front_2']} on the front of accuracy and thrust variation alone; its best raw margin is "
+              f"{r['best_margin']:.3f} (the others' best {max(v['best_margin'] for v in others.values()):.3f}), its "
+              f"smallest U_1 std {r['best_u1_std']:.3f} m/s^2, {r['best_u1_std'] / smooth[1]['best_u1_std']:.1f}x "
+              f"{smooth[0]}'s {smooth[1]['best_u1_std']:.3f}."]  # fmt: skip
     return "\n".join(lines)
 
 
