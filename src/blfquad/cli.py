@@ -1,5 +1,5 @@
-"""The command line: ``blfquad run``, ``list``, ``show``, ``reproduce``, ``batch``, ``crosscheck``, ``ablate``
-(docs/cli.md).
+"""The command line: ``blfquad run``, ``list``, ``show``, ``reproduce``, ``batch``, ``crosscheck``, ``ablate``,
+``theorem`` (docs/cli.md).
 
 Exit status: 0 when a run finished (whatever its status says; with ``run --strict``: 1 when it is not ``ok``), 2 for
 bad input, with one line naming the key, option or path and what is allowed, never a traceback nor a framed box.
@@ -536,5 +536,52 @@ def ablate(
     console.print(
         f"{len(doc['flights'])} flights ({not_ok} not ok) in {doc['wall_time_s']:.1f} s", markup=False, highlight=False
     )
+    for f in doc["files"]:
+        console.print(f"wrote {f}", markup=False, highlight=False)
+
+
+@app.command()
+def theorem(
+    scenario: Annotated[str, typer.Argument(help="preset name (blfquad list) or a TOML file")],
+    controller: Annotated[
+        str, typer.Option("--controller", "-c", help="controller: ftaqc (the one Theorem 1 is about)")
+    ] = "ftaqc",
+    out: Annotated[Path | None, typer.Option(help="output folder")] = None,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="KEY=VALUE override, TOML value")] = None,
+    seed: Annotated[int | None, typer.Option(help="random seed")] = None,
+    beta: Annotated[float, typer.Option(help="beta of eqs. 52-58, in (0, 1)")] = 0.5,
+    gamma: Annotated[float, typer.Option("--gamma", help="Gamma of eq. 58, in (0, 1)")] = 0.5,
+    w_star: Annotated[
+        str, typer.Option("--w-star", help="proxy for the unknown W* of eq. 17: late-mean, zero or largest")
+    ] = "late-mean",
+) -> None:
+    """Theorem 1 in numbers (eqs. 52-58): fly SCENARIO with ftaqc, compute V(t), c, Y, T_r and the residual set;
+    write DIR/theorem1.json and DIR/theorem1.png (docs/theorem1.md)."""
+    from blfquad.analysis import theorem as th
+    from blfquad.simulation.runner import check_log_size, resolve
+
+    if seed is not None and seed < 0:
+        fail(f"--seed: must be >= 0, got {seed}")
+    for name, v in (("--beta", beta), ("--gamma", gamma)):
+        if not 0.0 < v < 1.0:
+            fail(f"{name}: must be in (0, 1), got {v}")
+    if w_star not in th.WSTAR_PROXIES:
+        fail(f"--w-star: one of {', '.join(th.WSTAR_PROXIES)}, got {w_star!r}")
+    out_path = out or Path("blfquad-out") / "theorem"
+    check_out_path(out_path)
+    try:
+        th.check_controller(controller)
+        cfg, gains = resolve(scenario, controller, set_ or [], seed)  # before any file
+        check_log_size(cfg)
+    except ConfigError as exc:
+        fail(str(exc))
+    out_dir = check_out_dir(out_path)
+    try:
+        with console.status(f"flying {scenario} with {controller} (the Python loop, reading the weights) ..."):
+            doc = th.theorem1(cfg, gains, out_dir, beta, gamma, w_star)
+    except ConfigError as exc:
+        fail(str(exc))
+    console.print("\n".join(th.markdown_table(doc)), markup=False, highlight=False, soft_wrap=True)
+    console.print(f"status of the flight: {doc['status']}", markup=False, highlight=False)
     for f in doc["files"]:
         console.print(f"wrote {f}", markup=False, highlight=False)

@@ -380,7 +380,7 @@ def analyse(
             "z_over_phi_bound": z_fraction_bound(level[i]),
             "measured_max_z1_over_phi1": float(z1r[i]),
             "measured_max_z2_over_phi2": float(z2r[i]),
-            "V_max": float(np.max(v[:, i])),
+            "V_max": float(np.max(v[:, i])) if np.all(np.isfinite(v[:, i])) else None,
             "enters_s": first,
             "stays_from_s": stays,
         }
@@ -552,7 +552,7 @@ def markdown_table(doc: dict) -> list[str]:
         ("Y (eq. 57)", lambda a: f"{doc['Y'][a]:.3f}"),
         ("of it (k1 + k2 + gamma/2) lambda_1 lambda_3", lambda a: f"{doc['Y_terms'][a]['lemma3']:.3f}"),
         ("V(0)", lambda a: f"{doc['V0'][a]:.3g}"),
-        ("max V(t)", lambda a: f"{rs[a]['V_max']:.3g}"),
+        ("max V(t)", lambda a: "inf (a barrier was left)" if rs[a]["V_max"] is None else f"{rs[a]['V_max']:.3g}"),
         ("residual level (Y/((1-Gamma)c))^(1/beta)", lambda a: f"{rs[a]['level']:.3f}"),
         ("bound on abs(z1)/Phi1 from it", lambda a: f"{rs[a]['z_over_phi_bound']:.4f}"),
         ("flown max abs(z1)/Phi1", lambda a: f"{rs[a]['measured_max_z1_over_phi1']:.4f}"),
