@@ -176,17 +176,27 @@ def comparison_solution(t: np.ndarray, v0: float, c: float, y: float, beta: floa
     return out
 
 
-def inequality_check(t: np.ndarray, v: np.ndarray, rhs: np.ndarray, tc: float, switch: np.ndarray) -> dict:
-    """Eq. 55 (or eq. 45) on a logged flight: V-dot_k = (V_{k+1} - V_k)/h against ``rhs`` = the bound at V_k.
-    The fraction of samples where it holds, and where it fails: how many, the largest excess V-dot - bound,
-    when, how many before the boundary's settling time ``tc`` and how many at a quantizer switch (``switch``:
-    the channel's slot sent a new level at that sample or the next)."""
-    vd = np.diff(v) / np.diff(t)
-    ok_rows = np.isfinite(vd) & np.isfinite(rhs[:-1])
-    fails = ok_rows & (vd > rhs[:-1])
+CHECK_TOL = 1e-5  # [1/s] the excess below which a sample counts as holding: the trapezoid's O(h^2) error
+
+
+def inequality_check(
+    t: np.ndarray, v: np.ndarray, rhs: np.ndarray, tc: float, switch: np.ndarray, tol: float = CHECK_TOL
+) -> dict:
+    """Eq. 55 (or eq. 45) on a logged flight, in its integral form over each control interval:
+    (V_{k+1} - V_k)/h <= (b_k + b_{k+1})/2, with ``rhs`` = b_k the bound at V_k (the trapezoid of the integral of
+    the bound: a V that meets the bound with equality passes to O(h^2), where the plain difference quotient against
+    b_k would fail wherever V is convex; an excess up to ``tol`` counts as holding). The fraction of samples where it holds, and where it fails: how many,
+    the largest excess, when, how many before the boundary's settling time ``tc`` and how many at a quantizer
+    switch (``switch``: the channel's slot sent a new level at that sample or the next)."""
+    with np.errstate(invalid="ignore"):  # inf - inf where a barrier was left: not finite, left out
+        vd = np.diff(v) / np.diff(t)
+        bound = 0.5 * (rhs[:-1] + rhs[1:])
+    ok_rows = np.isfinite(vd) & np.isfinite(bound)
+    fails = ok_rows & (vd > bound + tol)
     n = int(ok_rows.sum())
     doc = {
         "samples": n,
+        "tolerance": tol,
         "holds_fraction": float(1.0 - fails.sum() / n) if n else None,
         "fails": int(fails.sum()),
         "fails_before_tc": int((fails & (t[:-1] < tc)).sum()),
@@ -197,7 +207,7 @@ def inequality_check(t: np.ndarray, v: np.ndarray, rhs: np.ndarray, tc: float, s
         "last_fail_s": None,
     }
     if fails.any():
-        excess = np.where(fails, vd - rhs[:-1], -np.inf)
+        excess = np.where(fails, vd - bound, -np.inf)
         k = int(np.argmax(excess))
         idx = np.flatnonzero(fails)
         doc.update(
