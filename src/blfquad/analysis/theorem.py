@@ -185,9 +185,10 @@ def inequality_check(
     """Eq. 55 (or eq. 45) on a logged flight, in its integral form over each control interval:
     (V_{k+1} - V_k)/h <= (b_k + b_{k+1})/2, with ``rhs`` = b_k the bound at V_k (the trapezoid of the integral of
     the bound: a V that meets the bound with equality passes to O(h^2), where the plain difference quotient against
-    b_k would fail wherever V is convex; an excess up to ``tol`` counts as holding). The fraction of samples where it holds, and where it fails: how many,
-    the largest excess, when, how many before the boundary's settling time ``tc`` and how many at a quantizer
-    switch (``switch``: the channel's slot sent a new level at that sample or the next)."""
+    b_k would fail wherever V is convex; an excess up to ``tol`` counts as holding). The fraction of samples
+    where it holds, and where it fails: how many, the largest excess, when, how many before the boundary's
+    settling time ``tc`` and how many at a quantizer switch (``switch``: the channel's slot sent a new level at
+    that sample or the next)."""
     with np.errstate(invalid="ignore"):  # inf - inf where a barrier was left: not finite, left out
         vd = np.diff(v) / np.diff(t)
         bound = 0.5 * (rhs[:-1] + rhs[1:])
