@@ -24,7 +24,7 @@ def reproduced(tmp_path_factory):
 
 def test_every_file_is_written(reproduced):
     out, _ = reproduced
-    for name in ["table3.json", "table3.md", *FIGS]:
+    for name in ["table3.json", "table3.md", "theorem1.json", "theorem1.png", *FIGS]:
         assert (out / name).stat().st_size > 0, name
     for c in CONTROLLERS:
         assert (out / c / "result.json").exists() and (out / c / "trajectory.parquet").exists()
@@ -66,6 +66,17 @@ def test_markdown_table_has_paper_and_measured_columns_for_each_metric(reproduce
     assert "Table 3" in output and "wrote" in output
     assert md.count("| rotor total-variation rate [N/s] |") == len(COMPARISONS)  # beside each comparison
     assert "What the rotors were asked to do" in output
+    assert "# Theorem 1 in numbers" in md and "| c (eq. 56) | 4 | 4 | 5 | 4 | 4 | 3 |" in md  # Table 2's gains
+    assert "Theorem 1 (paper / ftaqc" in output
+
+
+def test_table3_json_keeps_theorem1_jsons_numbers(reproduced):
+    out, _ = reproduced
+    doc = json.loads((out / "table3.json").read_text())
+    thm = json.loads((out / "theorem1.json").read_text())
+    assert doc["theorem1"]["c"] == thm["c"] and doc["theorem1"]["Y"] == thm["Y"]
+    assert doc["theorem1"]["T_r"] == thm["T_r"]["at_beta_Gamma"]
+    assert thm["duration_s"] == 4.0 and thm["scenario"] == "paper"
 
 
 def test_the_engine_warmer_says_each_engine_it_has_and_a_failing_one_does_not_hang():

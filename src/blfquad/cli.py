@@ -350,6 +350,18 @@ def reproduce(
         for key, label, fmt in ACTUATION_ROWS:
             acts.add_row(label, *("-" if act[c].get(key) is None else format(act[c][key], fmt) for c in act))
         console.print(acts)
+    thm = doc.get("theorem1")
+    if thm:
+        rs = thm["residual_set"]
+        console.print(
+            "Theorem 1 (paper / ftaqc, beta = Gamma = 0.5): the residual set allows |z1|/Phi1 up to "
+            + ", ".join(f"{a} {rs[a]['z_over_phi_bound']:.3f}" for a in thm["c"])
+            + "; flown: "
+            + ", ".join(f"{a} {rs[a]['measured_max_z1_over_phi1']:.3f}" for a in thm["c"])
+            + " (theorem1.json, docs/theorem1.md)",
+            markup=False,
+            highlight=False,
+        )
     for scen, comp in doc["comparisons"].items():
         wins = ", ".join(f"{n} {w}/8" for n, w in comp["wins_vs_fls_pid"].items())
         bad = [f"{n} {s}" for n, s in comp["status"].items() if s != "ok"]

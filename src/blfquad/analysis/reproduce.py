@@ -3,7 +3,8 @@
 Flies the ``paper`` preset with ``ftaqc`` (the proposed scheme) and ``fls-pid`` (the paper's baseline), and
 ``ftaqc-lag``, ``pid`` and ``se3`` for context, then writes table3.json, table3.md, fig02.png, fig05.png ..
 fig12.png and each run's result.json and trajectory.parquet in a subfolder. The same five controllers then fly the
-comparison on ``hardware-like`` and on both tuned presets (:data:`COMPARISONS`), with wins/8 for each.
+comparison on ``hardware-like`` and on both tuned presets (:data:`COMPARISONS`), with wins/8 for each. Theorem 1
+in numbers (analysis/theorem.py: theorem1.json, theorem1.png) closes it, its table in table3.md.
 """
 
 from __future__ import annotations
@@ -17,8 +18,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 from blfquad.analysis import figures as F
+from blfquad.analysis.theorem import markdown_table, theorem1
 from blfquad.simulation.result import Result, atomic_write
-from blfquad.simulation.runner import simulate
+from blfquad.simulation.runner import resolve, simulate
 
 # Table 3 of the paper (hardware experiment on the QDrone): MVTE and RMSVTE per state.
 PAPER_TABLE3 = {
@@ -244,7 +246,38 @@ def table3_markdown(doc: dict) -> str:
         lines += _comparison_markdown(name, comp)
     if doc.get("link"):
         lines += link_markdown(doc["link"])
+    if doc.get("theorem1"):
+        lines += theorem_markdown(doc["theorem1"])
     return "\n".join(lines)
+
+
+THEOREM_KEYS = ("beta", "Gamma", "w_star", "c", "c_rederived", "Y", "Y_terms", "V0", "inequality_holds_fraction")
+
+
+def theorem_summary(doc: dict) -> dict:
+    """What table3.json keeps of theorem1.json: the constants, the residual set per channel (without the grids),
+    T_r at the chosen beta and Gamma, the fractions where eq. 55 and eq. 45 hold."""
+    out = {k: doc[k] for k in THEOREM_KEYS}
+    out["T_r"] = doc["T_r"]["at_beta_Gamma"]
+    out["residual_set"] = {k: v for k, v in doc["residual_set"].items() if k != "bound_grid"}
+    out["linear_form_holds_fraction"] = doc["linear_form"]["holds_fraction"]
+    out["scenario"], out["status"] = doc["scenario"], doc["status"]
+    return out
+
+
+def theorem_markdown(summary: dict) -> list[str]:
+    """table3.md's section: Theorem 1's constants and what they promise beside the flight (docs/theorem1.md)."""
+    doc = {
+        **summary,
+        "T_r": {"at_beta_Gamma": summary["T_r"]},
+        "linear_form": {"holds_fraction": summary["linear_form_holds_fraction"]},
+    }
+    return [
+        "# Theorem 1 in numbers (`paper` preset, ftaqc; eqs. 52-58, docs/theorem1.md)",
+        "",
+        *markdown_table(doc),
+        "",
+    ]
 
 
 # engines a second process loads (or compiles, on an empty cache) while this one compiles ftaqc's and fls-pid's
@@ -321,7 +354,10 @@ def reproduce(out: Path, sets: list[str] | None = None, progress: Callable[[str]
             say(f"flying {scen} / {name}")
             others[scen][name] = simulate(scen, name, sets=sets or [], log=False)
     doc = table3(results, others)
-    files = [out / "table3.json", out / "table3.md"]
+    say("Theorem 1 in numbers (paper / ftaqc on the Python loop)")
+    thm = theorem1(*resolve("paper", "ftaqc", sets or []), out)
+    doc["theorem1"] = theorem_summary(thm)
+    files = [out / "table3.json", out / "table3.md", *map(Path, thm["files"])]
     atomic_write(files[0], (json.dumps(doc, indent=2) + "\n").encode())
     atomic_write(files[1], table3_markdown(doc).encode())
     pair = {"ftaqc": results["ftaqc"], "fls-pid": results["fls-pid"]}
