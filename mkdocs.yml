@@ -70,6 +70,7 @@ nav:
   - Architecture: architecture.md
   - The paper and the code:
       - Derivation: derivation.md
+      - What Theorem 1 guarantees: theorem1.md
       - The barrier boundary: boundary.md
       - The quantizer: quantizer.md
       - FLS-PID: fls_pid.md

@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -221,3 +223,47 @@ def test_the_command_writes_theorem1_json_and_the_figure(tmp_path):
     assert (tmp_path / "out" / "theorem1.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert (tmp_path / "out" / "old.txt").read_text() == "kept"
     assert "| c (eq. 56) | 4 | 4 | 5 | 4 | 4 | 3 |" in proc.stdout
+
+
+NUMBER = re.compile(r"-?\d+(?:\.(\d+))?(?:e([-+]?\d+))?")
+
+
+def same_up_to_last_digit(a: str, b: str) -> list[str]:
+    """The differences between two renderings: the same words, each number within one unit of its last printed
+    digit (another CPU can round a last bit differently; docs/evidence.md's rule)."""
+    ta, tb = NUMBER.split(a), NUMBER.split(b)
+    na, nb = list(NUMBER.finditer(a)), list(NUMBER.finditer(b))
+    words_a = NUMBER.sub("#", a)
+    words_b = NUMBER.sub("#", b)
+    if words_a != words_b or len(na) != len(nb):
+        return [f"the words differ (page {len(ta)} pieces, fresh {len(tb)})"]
+    bad = []
+    for x, y in zip(na, nb, strict=True):
+        digits = len(x.group(1) or "")
+        unit = 10.0 ** (int(x.group(2) or 0) - digits)
+        if abs(float(x.group(0)) - float(y.group(0))) > 1.000001 * unit:
+            bad.append(f"{x.group(0)} (page) vs {y.group(0)} (fresh)")
+    return bad
+
+
+def test_the_page_is_what_a_fresh_run_of_its_script_writes():
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "scripts"))
+    import theorem_table as tt
+
+    doc, _ = tt.flight()
+    assert same_up_to_last_digit(tt.page_block(), tt.render(doc)) == []
+    page = tt.PAGE.read_text()
+    assert "\n## ftaqc-lag\n" in page and "](actuation.md)" in page and tt.FIGURE.is_file()
+    assert "theorem1.md" in (tt.ROOT / "mkdocs.yml").read_text()
+    # the comparison with the numbers themselves: the page's verdict holds on today's flight
+    assert all(t < 0 for t in doc["T_r"]["at_beta_Gamma"].values())
+    assert all(v == 1.0 for v in doc["inequality_holds_fraction"].values())
+    for a in AXES:
+        rs = doc["residual_set"][a]
+        assert rs["z_over_phi_bound"] > 0.95 > 0.2 > rs["measured_max_z1_over_phi1"]
+
+
+def test_the_comparison_of_renderings_catches_a_changed_number_and_a_changed_word():
+    assert same_up_to_last_digit("a 0.9932 b 1.3e-05", "a 0.9933 b 1.4e-05") == []
+    assert same_up_to_last_digit("a 0.9932", "a 0.9934") != []
+    assert same_up_to_last_digit("holds 3", "fails 3") != []
