@@ -35,7 +35,7 @@ WSTAR_PROXIES = ("late-mean", "zero", "largest")
 WSTAR_MEANING = {
     "late-mean": "the mean of W^ over the second half of the flight",
     "zero": "W* = 0 (the weight terms of eq. 57 ignored)",
-    "largest": "the W^ of the sample where |W^| is largest in the flight",
+    "largest": "the W^ of the sample where the norm of W^ is largest in the flight",
 }
 SUPPORTED = ("ftaqc",)
 FIG_EVERY = 20  # the comparison system is drawn on every 20th sample
