@@ -49,9 +49,11 @@ def render(doc: dict) -> str:
         f"flight's largest |z_(i,1)|/Phi_(i,1) is {meas_max:.3f}. The largest V_i(t) of the flight is "
         f"{100 * vmax:.1f} % of its channel's residual level, and V_i(0) is already inside the set, so eq. 58 "
         "gives a negative T_r on every channel.",
+        "",
         f"Of Y, the Lemma 3 term (k_(i,1) + k_(i,2) + gamma_i/2) lambda_1 lambda_3 is "
         f"{min(doc['Y_terms'][a]['lemma3'] / doc['Y'][a] for a in AXES):.1%} or more on every channel;"
         f" lambda_1 lambda_3 = {lam['printed']:.4f} as printed (the tight constant of Lemma 3 is {lam['sup']:.4f}).",
+        "",
         f"Eq. 45 before Lemma 3 (V-dot <= -c V + Y with Y = delta_i + u_min^2/(4 k_(i,d)) + gamma_i W*^T W*/2) "
         f"fails on x on {x['fails']} samples, all before T_c = {doc['tc_s']:g} s (from {_f(x['first_fail_s'], '.3f')} "
         f"to {_f(x['last_fail_s'], '.3f')} s; {x['fails_at_quantizer_switch']} of them at a quantizer switch), by "
@@ -114,6 +116,14 @@ def render(doc: dict) -> str:
         f"as printed fails; with Lemma 3's tight constant in Y instead (valid at every beta), T_r > 0 at "
         f"{pos_valid} of them.",
     ]
+    lo, ratio = smallest_valid_bound(doc)
+    lines += [
+        "",
+        f"Where eq. 52 holds (beta >= 0.4 on the grid), the smallest bound on abs(z_(i,1))/Phi_(i,1) over the grid "
+        f"and the channels is {lo:.4f}; on every channel its smallest one is at least {ratio:.1f} times the flight's "
+        "largest abs(z_(i,1))/Phi_(i,1).",
+        "",
+    ]
     cr = doc["c_rederived"]
     b_re = [th.z_fraction_bound(th.residual_level(cr[a], doc["Y"][a], doc["beta"], doc["Gamma"])) for a in AXES]
     lines += [
@@ -142,6 +152,16 @@ def linear_level(doc: dict, a: str) -> float:
     """The level eq. 45's comparison system keeps V below from V(0): max(V(0), Y/c)."""
     lin = doc["linear_form"]
     return max(doc["V0"][a], lin["Y"][a] / lin["c"][a])
+
+
+def smallest_valid_bound(doc: dict) -> tuple[float, float]:
+    """(the smallest |z1|/Phi1 bound of the grid at the betas where eq. 52 as printed holds, over the channels; the
+    smallest ratio of a channel's smallest such bound to its flown largest |z1|/Phi1)."""
+    lam, grid = doc["lambda1_lambda3"]["by_beta"], doc["residual_set"]["bound_grid"]
+    rows = [r for r, b in enumerate(grid["beta"]) if lam[str(b)]["eq52_holds"]]
+    per = {a: min(min(grid["by_channel"][a][r]) for r in rows) for a in AXES}
+    rs = doc["residual_set"]
+    return min(per.values()), min(per[a] / rs[a]["measured_max_z1_over_phi1"] for a in AXES)
 
 
 def positive_points(doc: dict) -> tuple[int, int, int]:
