@@ -54,7 +54,7 @@ def render(doc: dict) -> str:
         f"{min(doc['Y_terms'][a]['lemma3'] / doc['Y'][a] for a in AXES):.1%} or more on every channel;"
         f" lambda_1 lambda_3 = {lam['printed']:.4f} as printed (the tight constant of Lemma 3 is {lam['sup']:.4f}).",
         "",
-        f"Eq. 45 before Lemma 3 (V-dot <= -c V + Y with Y = delta_i + u_min^2/(4 k_(i,d)) + gamma_i W*^T W*/2) "
+        f"Eq. 45 before Lemma 3 (`V-dot <= -c V + Y` with `Y = delta_i + u_min^2/(4 k_(i,d)) + gamma_i W*^T W*/2`) "
         f"fails on x on {x['fails']} samples, all before T_c = {doc['tc_s']:g} s (from {_f(x['first_fail_s'], '.3f')} "
         f"to {_f(x['last_fail_s'], '.3f')} s; {x['fails_at_quantizer_switch']} of them at a quantizer switch), by "
         f"at most {_f(x['worst_excess'], '.3f')} 1/s at t = {_f(x['worst_at_s'], '.3f')} s; on the other channels it "
@@ -62,8 +62,9 @@ def render(doc: dict) -> str:
         "",
         "### The bound the proof holds before Lemma 3 (eq. 45, corrected)",
         "",
-        "V-dot <= -c V + Y with c = min{2 k_(i,1), 2 k_(i,2), chi_i gamma_i} and Y = delta_i + u_min^2/(4 k_(i,d))"
-        " + gamma_i W*^T W*/2 gives V(t) <= V(0) e^(-c t) + (Y/c)(1 - e^(-c t)): exponential, to the level Y/c.",
+        "`V-dot <= -c V + Y` with `c = min{2 k_(i,1), 2 k_(i,2), chi_i gamma_i}` and "
+        "`Y = delta_i + u_min^2/(4 k_(i,d)) + gamma_i W*^T W*/2` gives `V(t) <= V(0) e^(-c t) + (Y/c)(1 - e^(-c t))`:"
+        " exponential, to the level Y/c.",
         "",
         "| | " + " | ".join(AXES) + " |",
         "|---|" + "---|" * len(AXES),
