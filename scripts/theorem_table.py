@@ -33,8 +33,9 @@ def _f(v: float | None, fmt: str) -> str:
     return "-" if v is None else format(v, fmt)
 
 
-def render(doc: dict) -> str:
-    """The generated block of the page from one theorem1.json document."""
+def render(doc: dict, verbatim: dict | None = None) -> str:
+    """The generated block of the page from one theorem1.json document (and ``paper-verbatim``'s, where eq. 55
+    fails)."""
     rs, lin = doc["residual_set"], doc["linear_form"]
     lines = [START, "", "### The numbers for `paper` (beta = Gamma = 1/2, W* = the late-flight mean of W^)", ""]
     lines += th.markdown_table(doc)
@@ -131,6 +132,27 @@ def render(doc: dict) -> str:
         f"With the rederived rate c (2^beta k in place of 2k) the bound on abs(z_(i,1))/Phi_(i,1) at beta = Gamma = "
         f"1/2 is {min(b_re):.4f} or more on every channel.",
     ]
+    if verbatim is not None:
+        frac = verbatim["inequality_holds_fraction"]
+        fails = [a for a in AXES if frac[a] < 1.0]
+        worst = {a: verbatim["inequality"][a] for a in fails}
+        lines += [
+            "",
+            "### The check can fail: `paper-verbatim`",
+            "",
+            f"`paper-verbatim` (Table 2 verbatim, [Derivation](derivation.md)): the raw state error leaves its "
+            f"barrier at t = {verbatim['raw_error_left_at_s']:.3f} s, the compensated z of eq. 20 (which V is made "
+            f"of) at t = {verbatim['barrier_left_at_s']:.3f} s; up to there eq. 55 holds on "
+            + ", ".join(f"{a} {frac[a]:.4f}" for a in AXES)
+            + " of the samples"
+            + (
+                "; where it fails the largest excess is "
+                + ", ".join(f"{a} {worst[a]['worst_excess']:.3g} 1/s at {worst[a]['worst_at_s']:.3f} s" for a in fails)
+                if fails
+                else ""
+            )
+            + ".",
+        ]
     ft = doc["finite_time_comparison"]
     lines += [
         "",
@@ -201,7 +223,7 @@ def page_block() -> str:
 
 def main() -> None:
     doc, series = flight()
-    block = render(doc)
+    block = render(doc, flight("paper-verbatim")[0])
     if "--write" in sys.argv[1:]:
         write_page(block)
         th.figure(series, doc, FIGURE)

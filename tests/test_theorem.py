@@ -165,6 +165,9 @@ def test_the_document_is_consistent_with_its_own_formulas(short_flight):
         z1 = np.abs(flight.result.column(f"z1_{a}") / flight.result.column(f"Phi1_{a}"))
         assert doc["residual_set"][a]["measured_max_z1_over_phi1"] == pytest.approx(float(z1.max()))
         assert series["level"][i] == pytest.approx(lev)
+        ref = {"x": "x_ref", "y": "y_ref", "z": "z_ref", "phi": "phi_d", "theta": "theta_d", "psi": "psi_ref"}[a]
+        e1 = np.abs((flight.result.column(a) - flight.result.column(ref)) / flight.result.column(f"Phi1_{a}"))
+        assert doc["residual_set"][a]["measured_max_e1_over_phi1"] == pytest.approx(float(e1.max()))
 
 
 def test_a_violated_barrier_makes_v_infinite_and_is_left_out_of_the_check():
@@ -251,7 +254,11 @@ def test_the_page_is_what_a_fresh_run_of_its_script_writes():
     import theorem_table as tt
 
     doc, _ = tt.flight()
-    assert same_up_to_last_digit(tt.page_block(), tt.render(doc)) == []
+    verbatim, _ = tt.flight("paper-verbatim")
+    assert same_up_to_last_digit(tt.page_block(), tt.render(doc, verbatim)) == []
+    # on paper-verbatim the check fails: the flight leaves a barrier, and eq. 55 does not hold everywhere before
+    assert verbatim["barrier_left_at_s"] is not None and verbatim["analysed_until_s"] < verbatim["barrier_left_at_s"]
+    assert min(verbatim["inequality_holds_fraction"].values()) < 0.95
     page = tt.PAGE.read_text()
     assert "\n## ftaqc-lag\n" in page and "](actuation.md)" in page and tt.FIGURE.is_file()
     assert "theorem1.md" in (tt.ROOT / "mkdocs.yml").read_text()

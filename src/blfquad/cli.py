@@ -595,5 +595,12 @@ def theorem(
         fail(str(exc))
     console.print("\n".join(th.markdown_table(doc)), markup=False, highlight=False, soft_wrap=True)
     console.print(f"status of the flight: {doc['status']}", markup=False, highlight=False)
+    if doc["barrier_left_at_s"] is not None:
+        console.print(
+            f"the flight left a barrier at t = {doc['barrier_left_at_s']:.3f} s: V (eq. 29) is analysed up to "
+            f"{doc['analysed_until_s']:.3f} s",
+            markup=False,
+            highlight=False,
+        )
     for f in doc["files"]:
         console.print(f"wrote {f}", markup=False, highlight=False)

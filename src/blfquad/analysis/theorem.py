@@ -208,7 +208,8 @@ def inequality_check(
         "last_fail_s": None,
     }
     if fails.any():
-        excess = np.where(fails, vd - bound, -np.inf)
+        with np.errstate(invalid="ignore"):
+            excess = np.where(fails, vd - bound, -np.inf)
         k = int(np.argmax(excess))
         idx = np.flatnonzero(fails)
         doc.update(
@@ -347,20 +348,39 @@ def _max_ratio(log: np.ndarray, oz: int, ophi: int) -> np.ndarray:
     return np.max(np.abs(log[:, L_OUT + oz : L_OUT + oz + 6] / log[:, L_OUT + ophi : L_OUT + ophi + 6]), axis=0)
 
 
+RAW_REF = {"x": "x_ref", "y": "y_ref", "z": "z_ref", "phi": "phi_d", "theta": "theta_d", "psi": "psi_ref"}
+
+
+def raw_e1_ratio(res, n: int) -> np.ndarray:
+    """max |e_{i,1}|/Phi_{i,1} over the first ``n`` samples, with the raw error of the true state e_{i,1} =
+    x_{i,1} - Xi_{i,d} (roll and pitch against the filtered extracted references), not the compensated z of eq. 20."""
+    return np.array(
+        [np.max(np.abs((res.column(a) - res.column(RAW_REF[a]))[:n] / res.column(f"Phi1_{a}")[:n])) for a in AXES]
+    )
+
+
 def analyse(
     cfg, gains, flight: Flight, beta: float = BETA, gamma_: float = GAMMA, proxy: str = "late-mean"
 ) -> tuple[dict, dict]:
-    """theorem1.json's document and the series of its figure, for one flight (:func:`fly_with_weights`)."""
+    """theorem1.json's document and the series of its figure, for one flight (:func:`fly_with_weights`). V is
+    defined only inside the barriers (eqs. 22, 29): a flight that leaves one is analysed up to that sample
+    (``barrier_left_at_s``), the samples after it are not the theorem's."""
+    from blfquad.errors import ConfigError
     from blfquad.simulation.engine import L_OUT
 
     res = flight.result
-    log = res.log
+    inside = np.isfinite(lyapunov(res.log, flight.w_hat, np.zeros(flight.w_hat.shape[1:]), gains.chi)["V"]).all(1)
+    n = len(inside) if inside.all() else int(np.argmin(inside))
+    if n < 2:
+        raise ConfigError(f"{res.scenario}: the flight left a barrier at its first sample; V (eq. 29) is undefined")
+    left_at = None if n == len(inside) else float(res.log[n, 0])
+    log, w_hat, sent = res.log[:n], flight.w_hat[:n], flight.sent[:n]
     t = log[:, 0]
     u_min = quantizer_u_min(cfg)
     tc = float(cfg.boundary.tc_s)
-    w_star = wstar_proxy(t, flight.w_hat, proxy)
+    w_star = wstar_proxy(t, w_hat, proxy)
     wsq = np.einsum("nj,nj->n", w_star, w_star)
-    ly = lyapunov(log, flight.w_hat, w_star, gains.chi)
+    ly = lyapunov(log, w_hat, w_star, gains.chi)
     v = ly["V"]
     k = constants(gains, u_min, wsq, beta)
     c, y = k["c"], k["Y"]
@@ -379,10 +399,11 @@ def analyse(
     z1r = _max_ratio(log, cm.OUT_Z1, cm.OUT_PHI1)
     z1_max = np.max(np.abs(log[:, L_OUT + cm.OUT_Z1 : L_OUT + cm.OUT_Z1 + 6]), axis=0)
     z2r = _max_ratio(log, cm.OUT_Z2, cm.OUT_PHI2)
+    e1r = raw_e1_ratio(res, n)
     rhs = -c[None, :] * np.power(np.maximum(v, 0.0), beta) + y[None, :]
     rhs_lin = -k["c_linear"][None, :] * v + k["Y_linear"][None, :]
-    checks = [inequality_check(t, v[:, i], rhs[:, i], tc, flight.sent[:, i]) for i in range(6)]
-    checks_lin = [inequality_check(t, v[:, i], rhs_lin[:, i], tc, flight.sent[:, i]) for i in range(6)]
+    checks = [inequality_check(t, v[:, i], rhs[:, i], tc, sent[:, i]) for i in range(6)]
+    checks_lin = [inequality_check(t, v[:, i], rhs_lin[:, i], tc, sent[:, i]) for i in range(6)]
     residual = {}
     for i, a in enumerate(AXES):
         first, stays = entry_times(t, v[:, i], level[i])
@@ -391,15 +412,16 @@ def analyse(
             "z_over_phi_bound": z_fraction_bound(level[i]),
             "measured_max_z1_over_phi1": float(z1r[i]),
             "measured_max_z2_over_phi2": float(z2r[i]),
+            "measured_max_e1_over_phi1": float(e1r[i]),
             "V_max": float(np.max(v[:, i])) if np.all(np.isfinite(v[:, i])) else None,
             "enters_s": first,
             "stays_from_s": stays,
         }
     sens = {}
     for px in WSTAR_PROXIES:
-        ws = wstar_proxy(t, flight.w_hat, px)
+        ws = wstar_proxy(t, w_hat, px)
         sq = np.einsum("nj,nj->n", ws, ws)
-        vv = lyapunov(log, flight.w_hat, ws, gains.chi)["V"]
+        vv = lyapunov(log, w_hat, ws, gains.chi)["V"]
         yy = offset_y(gains.delta, u_min, gains.kd, gains.gamma, gains.k1, gains.k2, sq, beta)
         rr = -c[None, :] * np.power(np.maximum(vv, 0.0), beta) + yy[None, :]
         sens[px] = {
@@ -410,7 +432,7 @@ def analyse(
                 "level": residual_level(c[i], yy[i], beta, gamma_),
                 "z_over_phi_bound": z_fraction_bound(residual_level(c[i], yy[i], beta, gamma_)),
                 "T_r": settling_time(vv[0, i], c[i], yy[i], beta, gamma_),
-                "holds_fraction": inequality_check(t, vv[:, i], rr[:, i], tc, flight.sent[:, i])["holds_fraction"],
+                "holds_fraction": inequality_check(t, vv[:, i], rr[:, i], tc, sent[:, i])["holds_fraction"],
             }
             for i, a in enumerate(AXES)
         }
@@ -419,7 +441,10 @@ def analyse(
         "scenario": res.scenario,
         "controller": "ftaqc",
         "status": res.status,
-        "duration_s": float(t[-1] + (t[1] - t[0])) if len(t) > 1 else float(t[-1]),
+        "duration_s": float(res.log[-1, 0] + (t[1] - t[0])),
+        "barrier_left_at_s": left_at,
+        "raw_error_left_at_s": res.constraints.get("first_violation_time_s"),
+        "analysed_until_s": float(t[-1]),
         "beta": beta,
         "Gamma": gamma_,
         "u_min": u_min,
@@ -568,6 +593,7 @@ def markdown_table(doc: dict) -> list[str]:
         ("bound on abs(z1)/Phi1 from it", lambda a: f"{rs[a]['z_over_phi_bound']:.4f}"),
         ("flown max abs(z1)/Phi1", lambda a: f"{rs[a]['measured_max_z1_over_phi1']:.4f}"),
         ("flown max abs(z2)/Phi2", lambda a: f"{rs[a]['measured_max_z2_over_phi2']:.4f}"),
+        ("flown max abs(e1)/Phi1, the raw state error", lambda a: f"{rs[a]['measured_max_e1_over_phi1']:.4f}"),
         ("T_r (eq. 58) [s]", lambda a: f"{doc['T_r']['at_beta_Gamma'][a]:.3f}"),
         ("V enters the set at [s]", lambda a: "never" if rs[a]["enters_s"] is None else f"{rs[a]['enters_s']:.3f}"),
         ("eq. 55 holds (fraction of samples)", lambda a: f"{doc['inequality_holds_fraction'][a]:.4f}"),
