@@ -76,6 +76,9 @@ EXTREMES = {
     "latency 60 ms": ("mocap", ("sensor.position_latency_s=0.06",), None),
     "latency 80 ms": ("mocap", ("sensor.position_latency_s=0.08",), None),
     "period 5 s": ("paper", ("reference.period_s=5",), None),
+    # the lag x latency grid's corner (docs/actuation-targets.md, noise seed 0 diverges at 10.3 s)
+    "lag 90 ms, latency 40 ms": ("mocap", ("plant.motor_tau_s=0.09", "sensor.position_latency_s=0.04", "seed=0"),
+                                 "missed: diverges at 10.3 s (2 of 3 noise seeds), se3 ok in all 3"),  # fmt: skip
 }
 
 
@@ -99,3 +102,21 @@ def test_the_presets_actuator_filter_is_the_rule_s():
     rule = actuator_filter_bandwidth(cfg.nominal.motor_tau_s, cfg.control_dt_s)
     assert gains.actuator_filter_wn == pytest.approx(rule)
     assert gains.actuator_filter_wn == pytest.approx(60.0)
+
+
+def test_the_raw_margin_holds_while_the_rotor_limits_act():
+    """A 1.8-kg vehicle on the preset: the allocation holds rotor commands at f_max (the limit acts: without the
+    allocation the plant clips 114 samples), and the raw errors stay inside the barrier all the same."""
+    import numpy as np
+
+    from blfquad.simulation.runner import simulate
+
+    sets = ["plant.mass=1.8", "duration_s=20"]
+    r = simulate("paper", "ftaqc-lag", sets=sets)
+    f = r.to_pandas()[["f1_cmd", "f2_cmd", "f3_cmd", "f4_cmd"]].to_numpy()
+    at_limit = np.isclose(f, 6.0, rtol=0.0, atol=1e-9).any(axis=1).sum()
+    assert at_limit > 50 and f.max() <= 6.0 and f.min() >= 0.0
+    assert r.actuation["saturated_samples"] == 0
+    assert r.constraints["violations_raw"] == 0 and r.constraints["min_margin_raw"] > 0.1
+    clipped = simulate("paper", "ftaqc-lag", sets=[*sets, "controller.ftaqc-lag.rotor_allocation=false"], log=False)
+    assert clipped.actuation["saturated_samples"] > 50
