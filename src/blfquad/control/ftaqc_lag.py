@@ -85,8 +85,6 @@ from blfquad.control.command_filter import (
     FP_SIZE,
     FP_WN,
     FS_SIZE,
-    FS_XI,
-    FS_XIDOT,
     filter_advance_at,
     filter_output_at,
     filter_params,
@@ -106,11 +104,12 @@ from blfquad.control.common import (
     init_common_state,
     position_stage,
 )
+from blfquad.control.limited_filter import limited_filter_step, rate_decay, rotor_input_limits
 from blfquad.control.spec import ControllerSpec, Start
 from blfquad.errors import ConfigError
 from blfquad.layout import Layout
 from blfquad.plant.mixing import inputs_of_forces
-from blfquad.plant.params import P_B, P_FMAX, P_FMIN, P_JXX, P_JYY, P_JZZ, P_K, P_L, P_M
+from blfquad.plant.params import P_B, P_FMAX, P_FMIN, P_JXX, P_JYY, P_JZZ, P_K, P_L, P_M, P_SIZE
 from blfquad.scenarios.fields import NonNeg, NonNegVec6, PosFloat, PosVec6
 from blfquad.vectors import (
     REF_AX,
@@ -274,8 +273,11 @@ def pack_ftaqc_lag(header: np.ndarray, g, cfg) -> np.ndarray:
     cp[A_BMAX : A_BMAX + 6] = g.bias_max
     cp[ft.F_BEPS] = g.barrier_floor
     cp[A_MRATIO_T] = g.mass_ratio_s
-    if g.actuator_limits and tau_n > 0.0:
-        pack_filter_limits(cp, g, tau_n, h)
+    if g.actuator_limits and tau_n > 0.0:  # item 12 (control/limited_filter.py)
+        lo, hi, rate = rotor_input_limits(cp[H_VEH : H_VEH + P_SIZE], cp[H_G], tau_n)
+        cp[A_FLIM] = 1.0
+        cp[A_FLO : A_FLO + 4], cp[A_FHI : A_FHI + 4], cp[A_FRATE : A_FRATE + 4] = lo, hi, rate
+        cp[A_FDEC] = rate_decay(g.actuator_filter_wn, g.actuator_filter_damping, h)
     cp[A_MRATIO_A] = 1.0 - math.exp(-h / g.mass_ratio_s) if g.mass_ratio_s > 0.0 else 0.0
     if g.kh_max >= 1.0:
         raise ConfigError(f"controller.ftaqc-lag.kh_max: must be in [0, 1) (the sampled pole 1 - K h), got {g.kh_max}")
@@ -286,27 +288,6 @@ def pack_ftaqc_lag(header: np.ndarray, g, cfg) -> np.ndarray:
     cp[A_WRATE : A_WRATE + 6] = g.rate_bandwidth
     cp[A_DMAX : A_DMAX + 6] = g.delta_max
     return cp
-
-
-def pack_filter_limits(cp: np.ndarray, g, tau_n: float, h: float) -> None:
-    """Item 12's limits from the nominal vehicle (the header's H_VEH block): U_1 within 4 [f_min, f_max] / m; each
-    torque input within what the rotors give with the thrust at hover, 4 l d / J_xx, 4 l d / J_yy, 4 (b/k) d / J_zz
-    with d = min(f_max - f_h, f_h - f_min); every rate within the whole range in tau_n (a first-order rotor slews
-    its range (f_max - f_min) in about tau_n)."""
-    v = H_VEH
-    m, arm, fmin, fmax = cp[v + P_M], cp[v + P_L], cp[v + P_FMIN], cp[v + P_FMAX]
-    ratio = cp[v + P_B] / cp[v + P_K]
-    fh = m * cp[H_G] / 4.0
-    d = max(min(fmax - fh, fh - fmin), 0.0)
-    gains = (4.0 / m, 4.0 * arm / cp[v + P_JXX], 4.0 * arm / cp[v + P_JYY], 4.0 * ratio / cp[v + P_JZZ])
-    cp[A_FLIM] = 1.0
-    cp[A_FLO] = gains[0] * fmin
-    cp[A_FHI] = gains[0] * fmax
-    for k in range(1, 4):
-        cp[A_FLO + k], cp[A_FHI + k] = -gains[k] * d, gains[k] * d
-    for k in range(4):
-        cp[A_FRATE + k] = gains[k] * (fmax - fmin) / tau_n
-    cp[A_FDEC] = math.exp(-2.0 * g.actuator_filter_damping * g.actuator_filter_wn * h)
 
 
 LEAD_NOISE_GAIN = 2.7  # the actuator lead's high-frequency gain tau_n w_f the presets allow (docs/actuation.md)
@@ -461,20 +442,10 @@ def actuator_lead(k: int, v: float, cp: np.ndarray, cs: np.ndarray) -> tuple[flo
 
 @hot(inline="always")
 def limited_filter_advance(k: int, v: float, cp: np.ndarray, cs: np.ndarray, o_fs: int) -> None:
-    """Item 12: one step of the magnitude- and rate-limited second-order filter of command-filtered backstepping
-    (Farrell, Polycarpou, Sharma and Dong, IEEE TAC 2009), xi'' = 2 zeta w (S_R(w / (2 zeta) (S_M(v) - xi)) -
-    xi'): the rate command r = S_R(...) held over the step, the rate state's first-order lag updated exactly and
-    xi integrated with it. Unlimited, it is the eq. 19 filter (xi'' = w^2 (v - xi) - 2 zeta w xi'), discretized
-    by the hold on r instead of exactly."""
+    """Item 12 on input k: one step of Farrell et al.'s limited filter (control/limited_filter.py)."""
     o = A_FP + k * FP_SIZE
-    wn, damping = cp[o + FP_WN], cp[o + FP_DAMPING]
-    vm = min(max(v, cp[A_FLO + k]), cp[A_FHI + k])
-    xi, xd = cs[o_fs + FS_XI], cs[o_fs + FS_XIDOT]
-    rate = cp[A_FRATE + k]
-    r = min(max(0.5 * wn / damping * (vm - xi), -rate), rate)
-    dec = cp[A_FDEC]
-    cs[o_fs + FS_XI] = xi + r * cp[H_DT] + (xd - r) * (1.0 - dec) / (2.0 * damping * wn)
-    cs[o_fs + FS_XIDOT] = r + (xd - r) * dec
+    limits = (cp[A_FLO + k], cp[A_FHI + k], cp[A_FRATE + k])
+    limited_filter_step(v, limits, (cp[o + FP_WN], cp[o + FP_DAMPING], cp[A_FDEC], cp[H_DT]), cs, o_fs)
 
 
 @hot(forceinline=True)
