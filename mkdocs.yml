@@ -83,6 +83,7 @@ nav:
       - "Actuation: the theorem's constants": actuation-theorem-numbers.md
       - Predictions (2026-12-22): predictions/2026-12-22-actuation.md
       - Their results: predictions/2026-12-22-actuation-results.md
+      - Predictions (item 11): predictions/2026-12-22-tilt.md
   - API reference:
       - The package: api/index.md
       - Simulation: api/simulation.md
