@@ -84,6 +84,7 @@ nav:
       - Predictions (2026-12-22): predictions/2026-12-22-actuation.md
       - Their results: predictions/2026-12-22-actuation-results.md
       - Predictions (item 11): predictions/2026-12-22-tilt.md
+      - Their results (item 11): predictions/2026-12-22-tilt-results.md
   - API reference:
       - The package: api/index.md
       - Simulation: api/simulation.md

@@ -41,15 +41,16 @@ ROOT = Path(__file__).resolve().parent.parent
 CONTROLLERS = ("ftaqc-lag", "ftaqc-lag (before)", "ftaqc", "se3", "pid", "fls-pid")
 _L = "controller.ftaqc-lag."
 BEFORE = [f"{_L}actuator_filter_wn=150", f"{_L}rate_bandwidth=[10.0,10.0,60.0,120.0,120.0,200.0]",
-          f"{_L}rotor_allocation=false", f"{_L}barrier_floor=1e-9"]  # fmt: skip
+          f"{_L}rotor_allocation=false", f"{_L}barrier_floor=1e-9", f"{_L}tilt_on_model=false"]  # fmt: skip
 # a column: a controller flown with extra keys (today's code throughout: the design before the actuation issue is
-# today's ftaqc-lag with its four changes undone; the ablation undoes one at a time)
+# today's ftaqc-lag with its five changes undone; the ablation undoes one at a time)
 # ftaqc-lag reduced to ftaqc plus the start-up governor: ftaqc's gains, no actuator step (tau_n = 0), no
 # predictor, eq. 37's own delta, no allocation, ftaqc's floor (control/ftaqc_lag.py: with all of it off it is ftaqc)
 GOVERNOR_ONLY = [f"{_L}k1=[3.0,3.0,3.0,2.0,2.0,1.5]", f"{_L}k2=[2.0,2.0,2.5,2.0,2.0,1.5]",
                  f"{_L}gamma=[6.0,6.0,6.0,6.0,6.0,6.0]", f"{_L}rate_bandwidth=[0.0,0.0,0.0,0.0,0.0,0.0]",
                  f"{_L}phi2_scale=[1.0,1.0,1.0,1.0,1.0,1.0]", f"{_L}predictor=false", "nominal.motor_tau_s=0",
-                 "nominal.sensing_delay_s=0", f"{_L}rotor_allocation=false", f"{_L}barrier_floor=1e-9"]  # fmt: skip
+                 "nominal.sensing_delay_s=0", f"{_L}rotor_allocation=false", f"{_L}barrier_floor=1e-9",
+                 f"{_L}tilt_on_model=false"]  # fmt: skip
 VARIANTS: dict[str, tuple[str, list[str]]] = {
     "ftaqc-lag (before)": ("ftaqc-lag", BEFORE),
     "ftaqc + governor only": ("ftaqc-lag", GOVERNOR_ONLY),
@@ -60,9 +61,9 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
     "with the K h floor 0.5": ("ftaqc-lag", [f"{_L}kh_max=0.5"]),
     "certainty-equivalent x, y, z": ("ftaqc-lag", [f"{_L}certainty=[true,true,true,false,false,false]",
                                                    f"{_L}bias_gain=[2.0,2.0,2.0,0.0,0.0,0.0]"]),  # fmt: skip
-    # item 11 (off in the presets): the tilt of eqs. 49-50 against g + z_d'' (T_m 1 us: at once), or a slow m / m_n
-    "with item 11's tilt on g + z_d''": ("ftaqc-lag", [f"{_L}mass_ratio_s=1e-6"]),
-    "with item 11, T_m 2 s": ("ftaqc-lag", [f"{_L}mass_ratio_s=2.0"]),
+    # item 11 (on in the presets): eq. 49-50's tilt on u_3 as printed; or its ratio low-passed (a mass estimate)
+    "without item 11's tilt": ("ftaqc-lag", [f"{_L}tilt_on_model=false"]),
+    "item 11 low-passed, T_m 2 s": ("ftaqc-lag", [f"{_L}mass_ratio_s=2.0"]),
     # item 12 (off in the presets): Farrell's magnitude- and rate-limited actuator filter, with the allocation and
     # instead of it
     "with Farrell's filter": ("ftaqc-lag", [f"{_L}actuator_limits=true"]),

@@ -76,9 +76,8 @@ EXTREMES = {
     "latency 60 ms": ("mocap", ("sensor.position_latency_s=0.06",), None),
     "latency 80 ms": ("mocap", ("sensor.position_latency_s=0.08",), None),
     "period 5 s": ("paper", ("reference.period_s=5",), None),
-    # the lag x latency grid's corner (docs/actuation-targets.md, noise seed 0 diverges at 10.3 s)
-    "lag 90 ms, latency 40 ms": ("mocap", ("plant.motor_tau_s=0.09", "sensor.position_latency_s=0.04", "seed=0"),
-                                 "missed: diverges at 10.3 s (2 of 3 noise seeds), se3 ok in all 3"),  # fmt: skip
+    # the lag x latency grid's corner (docs/actuation-targets.md; without item 11 noise seed 0 diverged at 10.3 s)
+    "lag 90 ms, latency 40 ms": ("mocap", ("plant.motor_tau_s=0.09", "sensor.position_latency_s=0.04", "seed=0"), None),
 }
 
 
@@ -120,3 +119,16 @@ def test_the_raw_margin_holds_while_the_rotor_limits_act():
     assert r.constraints["violations_raw"] == 0 and r.constraints["min_margin_raw"] > 0.1
     clipped = simulate("paper", "ftaqc-lag", sets=[*sets, "controller.ftaqc-lag.rotor_allocation=false"], log=False)
     assert clipped.actuation["saturated_samples"] > 50
+
+
+# a Monte Carlo draw of docs/actuation-targets.md (seed 21, run with batch seed 1337317802) that diverged at 14.8 s
+# before item 11: a light vehicle with latency and a 10-ms transport delay
+LIGHT_DELAYED = ("duration_s=20", "plant.mass=0.9166608995394409", "sensor.position_latency_s=0.02736739992996262",
+                 "plant.command_delay_s=0.01", "plant.motor_tau_s=0.04952639290146011",
+                 "plant.motor_tau_down_s=0.031698406492406225", 'plant.motor_lag_on="speed"',
+                 "disturbance.scale=2.6312572214814147", "seed=1337317802")  # fmt: skip
+
+
+def test_item_11_keeps_a_light_delayed_vehicle_airborne_where_eq_49s_tilt_diverged():
+    assert fly("mocap", "ftaqc-lag", LIGHT_DELAYED).status != "diverged"
+    assert fly("mocap", "ftaqc-lag", (*LIGHT_DELAYED, "controller.ftaqc-lag.tilt_on_model=false")).status == "diverged"

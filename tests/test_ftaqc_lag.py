@@ -37,6 +37,7 @@ OFF = [
     "controller.gamma=[6.0,6.0,6.0,6.0,6.0,6.0]",
     "controller.rotor_allocation=false",  # the actuation redesign's items 8 and 10 (docs/actuation.md)
     "controller.barrier_floor=1e-9",
+    "controller.tilt_on_model=false",  # item 11
 ]
 
 
@@ -70,9 +71,9 @@ def test_eight_second_period():
 
 
 # the actuation redesign's x, y rate loops (5 rad/s; 10 before) cost two of these starts: +x breaks a raw pitch
-# barrier at 1.48 s, -y a raw roll barrier at 1.51 s (docs/actuation.md's targets); with 10 rad/s they hold, and
+# barrier at 1.47 s, -y a raw roll barrier at 1.49 s (docs/actuation.md's targets); with 10 rad/s they hold, and
 # 57 of 500 Monte Carlo runs diverge (docs/actuation-ablation.md)
-REGRESSED = {(0, 1.0): "+x: raw pitch breach at 1.48 s", (1, -1.0): "-y: raw roll breach at 1.51 s"}
+REGRESSED = {(0, 1.0): "+x: raw pitch breach at 1.47 s", (1, -1.0): "-y: raw roll breach at 1.49 s"}
 
 
 @pytest.mark.parametrize("axis", [0, 1, 2])
@@ -97,7 +98,7 @@ def test_yaw_error_is_bounded_near_the_baselines():
     assert lag < ftaqc / 5.0, (lag, ftaqc)
 
 
-@pytest.mark.xfail(strict=True, reason="missed since the actuation redesign: x RMSVTE 0.0179 against ftaqc's 0.0140")
+@pytest.mark.xfail(strict=True, reason="missed since the actuation redesign: x RMSVTE 0.0180 against ftaqc's 0.0140")
 def test_ideal_plant_accuracy_stays_close_to_ftaqc():
     sets = []  # the full 60-s paper preset (the start-up governor costs accuracy in the first 1.5 s)
     lag, ftaqc = fly(sets).metrics, fly(sets, controller="ftaqc").metrics
@@ -178,11 +179,11 @@ def test_a_rotor_losing_a_fifth_of_its_thrust_keeps_both_barriers():
 
 
 def test_item_11_the_tilt_on_the_models_vertical_acceleration_acts_and_flies():
-    """mass_ratio_s > 0 scales u_1, u_2 by the estimated m / m_n before eqs. 49-50: another flight, still ok on a
-    lighter vehicle (off in the presets: docs/actuation.md has its figures)."""
+    """tilt_on_model (the presets) scales u_1, u_2 by min(1, u_3 / (g + z_d'')) before eqs. 49-50: on a lighter
+    vehicle another flight than eq. 49's tilt on u_3 alone, and ok."""
     base = ["duration_s=4", "plant.mass=1.0"]
     a = simulate("paper", "ftaqc-lag", sets=base, log=False)
-    b = simulate("paper", "ftaqc-lag", sets=[*base, "controller.ftaqc-lag.mass_ratio_s=1e-6"], log=False)
+    b = simulate("paper", "ftaqc-lag", sets=[*base, "controller.ftaqc-lag.tilt_on_model=false"], log=False)
     assert a.status == b.status == "ok"
     assert a.metrics["x"]["rmsvte"] != b.metrics["x"]["rmsvte"]
 

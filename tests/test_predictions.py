@@ -10,7 +10,10 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PAIRS = [("docs/predictions/2026-12-22-actuation.md", "docs/predictions/2026-12-22-actuation-results.md")]
+PAIRS = [
+    ("docs/predictions/2026-12-22-actuation.md", "docs/predictions/2026-12-22-actuation-results.md"),
+    ("docs/predictions/2026-12-22-tilt.md", "docs/predictions/2026-12-22-tilt-results.md"),
+]
 
 
 def _git(*args: str) -> str:

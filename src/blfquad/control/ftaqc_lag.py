@@ -53,11 +53,13 @@ alone, there):
     laws, so that past a breach the gains grow at most 1 / floor times and the flight goes on violated instead
     of overflowing (ftaqc keeps its 1e-9). On in the presets (0.05).
 
-11. **The tilt against the model's vertical acceleration** (``mass_ratio_s`` = T_m > 0): u_1, u_2 are scaled by
-    an estimate r of m / m_n, low-passed from u_3 / (g + z_d'') with the time constant T_m, before eqs. 49-50.
-    At T_m -> 0 the tilt is arctan(u_1 / (g + z_d'')): the thrust's z-channel swings no longer modulate phi_d,
-    theta_d, and the x, y loop gain no longer grows by m_n / m on a lighter vehicle. Measured in
-    docs/actuation.md (off in the presets).
+11. **The tilt against the model's vertical acceleration** (``tilt_on_model``): u_1, u_2 are scaled by
+    r = min(1, u_3 / (g + z_d'')) (optionally low-passed, ``mass_ratio_s``) before eqs. 49-50. On a vehicle
+    lighter than the model the z loop settles at u_3 = (g + z_d'') m / m_n, and eq. 49's tilt arctan(u_1 / u_3)
+    then delivers m_n / m times the horizontal acceleration the x, y channels asked for: their loop gain grows
+    with the mass mismatch, which is where every Monte Carlo divergence was. With r the tilt is arctan(u_1 /
+    (g + z_d'')) there, and the cap r <= 1 keeps it never steeper than eq. 49's (a climb's u_3 > g + z_d''
+    leaves eq. 49 as it is). On in the presets (docs/actuation.md).
 12. **Farrell's command filter on the actuator** (``actuator_limits``): the actuator filter of item 1 limited in
     magnitude (the nominal rotors' range) and in rate (the range in tau_n), xi'' = 2 zeta w (S_R(w / (2 zeta)
     (S_M(v) - xi)) - xi'), with xi - v compensated in q_2 as item 2 does (command-filtered backstepping,
@@ -158,8 +160,8 @@ PARAMS = Layout(
         ("LAW", 6, "item 9, per channel: 0 eq. 37 as printed, 1 u = -Delta - b_i + kappa u_37 [flag]"),
         ("BGAIN", 6, "item 9: the bias estimate's gain gamma_b in b_i' = gamma_b eta_i [1/s]"),
         ("BMAX", 6, "item 9: its bound |b_i| <= b_max (projection) [channel units: m/s^2, rad/s^2]"),
-        ("MRATIO_T", 1, "item 11: the mass-ratio estimate's time constant T_m [s] (0: eqs. 49-50 on u_3 alone)"),
-        ("MRATIO_A", 1, "item 11: its update factor 1 - exp(-h / T_m) [1]"),
+        ("MRATIO_ON", 1, "item 11: 1 to tilt against the model's vertical acceleration (0: eqs. 49-50 on u_3) [flag]"),
+        ("MRATIO_A", 1, "item 11: the ratio's low-pass update factor 1 - exp(-h / T_m), 1 for T_m = 0 [1]"),
         ("FLIM", 1, "item 12: 1 for the magnitude- and rate-limited actuator filter (Farrell et al. 2009) [flag]"),
         ("FLO", 4, "item 12: lower magnitude limits of U_1, u_4, u_5, u_6 [m/s^2, then rad/s^2]"),
         ("FHI", 4, "item 12: the upper limits [m/s^2, then rad/s^2]"),
@@ -170,7 +172,7 @@ PARAMS = Layout(
 )
 (
     A_TAUN, A_EA, A_K3, A_Q2C, A_SATM, A_ND, A_AG, A_TMIN, A_TMAX, A_FP, A_WRATE, A_DMAX, A_KHMAX, A_ALLOC, A_LAW,
-    A_BGAIN, A_BMAX, A_MRATIO_T, A_MRATIO_A, A_FLIM, A_FLO, A_FHI, A_FRATE, A_FDEC, A_SIZE
+    A_BGAIN, A_BMAX, A_MRATIO_ON, A_MRATIO_A, A_FLIM, A_FLO, A_FHI, A_FRATE, A_FDEC, A_SIZE
 ) = PARAMS.offsets()
 PARAMS.check(globals())
 
@@ -230,10 +232,13 @@ class FtaqcLagGains(ft.FtaqcGains):
     )
     bias_gain: NonNegVec6 = Field([0.0] * 6, description="1/s, item 9: b_i' = gamma_b eta_i, the bias estimate")
     bias_max: PosVec6 = Field([5.0] * 6, description="item 9: |b_i| <= b_max (channel units)")
+    tilt_on_model: bool = Field(
+        False,
+        description="item 11: u_1, u_2 scaled by r = min(1, u_3 / (g + z_d'')) before eqs. 49-50, so the tilt is "
+        "never steeper than eq. 49's and a lighter vehicle does not raise the x, y loop gain by m_n / m",
+    )
     mass_ratio_s: NonNeg = Field(
-        0.0,
-        description="s, item 11: time constant T_m of the estimate r of m / m_n from u_3 / (g + z_d''); u_1, u_2 "
-        "are scaled by r before eqs. 49-50, so the x, y loop gain does not grow with m_n / m (0: off)",
+        0.0, description="s, item 11 (with tilt_on_model): a low-pass time constant T_m on r (0: r of the sample)"
     )
     actuator_limits: bool = Field(
         False,
@@ -272,13 +277,13 @@ def pack_ftaqc_lag(header: np.ndarray, g, cfg) -> np.ndarray:
     cp[A_BGAIN : A_BGAIN + 6] = g.bias_gain
     cp[A_BMAX : A_BMAX + 6] = g.bias_max
     cp[ft.F_BEPS] = g.barrier_floor
-    cp[A_MRATIO_T] = g.mass_ratio_s
+    cp[A_MRATIO_ON] = 1.0 if g.tilt_on_model else 0.0
     if g.actuator_limits and tau_n > 0.0:  # item 12 (control/limited_filter.py)
         lo, hi, rate = rotor_input_limits(cp[H_VEH : H_VEH + P_SIZE], cp[H_G], tau_n)
         cp[A_FLIM] = 1.0
         cp[A_FLO : A_FLO + 4], cp[A_FHI : A_FHI + 4], cp[A_FRATE : A_FRATE + 4] = lo, hi, rate
         cp[A_FDEC] = rate_decay(g.actuator_filter_wn, g.actuator_filter_damping, h)
-    cp[A_MRATIO_A] = 1.0 - math.exp(-h / g.mass_ratio_s) if g.mass_ratio_s > 0.0 else 0.0
+    cp[A_MRATIO_A] = 1.0 - math.exp(-h / g.mass_ratio_s) if g.mass_ratio_s > 0.0 else 1.0
     if g.kh_max >= 1.0:
         raise ConfigError(f"controller.ftaqc-lag.kh_max: must be in [0, 1) (the sampled pole 1 - K h), got {g.kh_max}")
     for k in range(4):
@@ -581,9 +586,9 @@ def ftaqc_lag_step(
     ux = lag_channel(np.int64(0), t, (px, vx, ref[REF_X] + ox, ref[REF_VX] + oxd, 0.0), cp, cs, out, abs(ox))
     uy = lag_channel(np.int64(1), t, (py, vy, ref[REF_Y] + oy, ref[REF_VY] + oyd, 0.0), cp, cs, out, abs(oy))
     uz = lag_channel(np.int64(2), t, (pz, vz, ref[REF_Z] + oz, ref[REF_VZ] + ozd, g_ff), cp, cs, out, abs(oz))
-    if cp[A_MRATIO_T] > 0.0:  # item 11: u_1, u_2 scaled by the estimated mass ratio before eqs. 49-50
+    if cp[A_MRATIO_ON] != 0.0:  # item 11: u_1, u_2 scaled by r = min(1, u_3 / (g + z_d'')) before eqs. 49-50
         r = max(uz, cp[H_U3MIN]) / max(cp[H_G] + ref[REF_AZ], cp[H_U3MIN])
-        cs[B_RHAT] += cp[A_MRATIO_A] * (min(max(r, 0.5), 2.0) - cs[B_RHAT])
+        cs[B_RHAT] += cp[A_MRATIO_A] * (min(max(r, 0.5), 1.0) - cs[B_RHAT])  # never above eq. 49-50's tilt
         ux, uy = ux * cs[B_RHAT], uy * cs[B_RHAT]
     v1, phi_d, theta_d, phi_d_dot, theta_d_dot, _, _ = position_stage(ux, uy, uz, ref[REF_PSI], cp, cs, out)
     roll = (meas[X_PHI], meas[X_PHI_DOT], phi_d, phi_d_dot, 0.0)
