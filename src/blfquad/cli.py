@@ -1,5 +1,5 @@
 """The command line: ``blfquad run``, ``list``, ``show``, ``reproduce``, ``batch``, ``crosscheck``, ``ablate``
-(docs/cli.md).
+(docs/cli.md), ``export c`` and ``sil`` (embedded/commands.py, docs/flying-it.md).
 
 Exit status: 0 when a run finished (whatever its status says; with ``run --strict``: 1 when it is not ``ok``), 2 for
 bad input, with one line naming the key, option or path and what is allowed, never a traceback nor a framed box.
@@ -23,6 +23,7 @@ from typer.core import TyperGroup
 
 from blfquad._version import __version__
 from blfquad.control.registry import SPECS
+from blfquad.embedded.commands import export_app, sil
 from blfquad.scenarios.loader import ConfigError
 
 # click's exception classes, from whichever click this typer uses (recent typer versions vendor their own copy)
@@ -104,6 +105,8 @@ app = typer.Typer(
 )
 console = Console()
 err_console = Console(stderr=True)
+app.add_typer(export_app, name="export")
+app.command()(sil)
 
 
 def print_version(value: bool) -> None:
