@@ -67,6 +67,9 @@ def constants() -> dict[str, int | float]:
         "KIND_CONSTANT": boundary.KIND_CONSTANT,
         "TRIG_RELATIVE": common.TRIG_RELATIVE,
         "MAX_DELAY_STEPS": lag.MAX_DELAY_STEPS,
+        "BARRIER_EPS": ftaqc.BARRIER_EPS,
+        "GOV_KP": lag.GOV_KP,
+        "GOV_KV": lag.GOV_KV,
     }
 
 
@@ -243,7 +246,7 @@ PRECISION ?= float64
 CFLAGS = {cflags} -Iinclude
 ARMFLAGS = {armflags} -fdata-sections -ffunction-sections
 SRCS = src/{source} src/blfq_scenario.c
-HDRS = include/blfq.h include/blfq_layout.h include/blfq_scenario.h src/blfq_blocks.h
+HDRS = include/blfq.h include/blfq_layout.h include/blfq_scenario.h src/blfq_blocks.h src/blfq_ftaqc.c
 ifeq ($(PRECISION),float32)
 DEFS = -DBLFQ_FLOAT32
 else
@@ -332,7 +335,8 @@ def export_files(sc: Scenario) -> dict[str, str]:
     base = c_dir()
     source = C_SOURCES[sc.controller]
     files = {rel: (base / rel).read_text() for rel in COMMON_SOURCES}
-    files[f"src/{source}"] = (base / "src" / source).read_text()
+    for name in {source, C_SOURCES["ftaqc"]}:  # ftaqc-lag's source includes ftaqc's
+        files[f"src/{name}"] = (base / "src" / name).read_text()
     files["include/blfq_layout.h"] = layout_header()
     files["include/blfq_scenario.h"] = scenario_header(sc)
     fmt = dict(
