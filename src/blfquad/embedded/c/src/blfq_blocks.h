@@ -126,6 +126,20 @@ static const real BLFQ_BINOM[6][6] = {
     {RC(1.0), RC(5.0), RC(10.0), RC(10.0), RC(5.0), RC(1.0)},
 };
 
+/* C(r, i) / C(5, i), the Bernstein conversion's factors: the same quotients the Python divides at run time (each
+ * a correctly rounded quotient of two small integers, folded here at compile time), without 336 divisions a call
+ * (a VDIV is 14 cycles on a Cortex-M4). */
+#define BQ(r, i, d) (RC(r) / RC(d))
+static const real BLFQ_BERN[6][6] = {
+    {BQ(1.0, 0, 1.0), RC(0.0), RC(0.0), RC(0.0), RC(0.0), RC(0.0)},
+    {BQ(1.0, 0, 1.0), BQ(1.0, 1, 5.0), RC(0.0), RC(0.0), RC(0.0), RC(0.0)},
+    {BQ(1.0, 0, 1.0), BQ(2.0, 1, 5.0), BQ(1.0, 2, 10.0), RC(0.0), RC(0.0), RC(0.0)},
+    {BQ(1.0, 0, 1.0), BQ(3.0, 1, 5.0), BQ(3.0, 2, 10.0), BQ(1.0, 3, 10.0), RC(0.0), RC(0.0)},
+    {BQ(1.0, 0, 1.0), BQ(4.0, 1, 5.0), BQ(6.0, 2, 10.0), BQ(4.0, 3, 10.0), BQ(1.0, 4, 5.0), RC(0.0)},
+    {BQ(1.0, 0, 1.0), BQ(5.0, 1, 5.0), BQ(10.0, 2, 10.0), BQ(10.0, 3, 10.0), BQ(5.0, 4, 5.0), BQ(1.0, 5, 1.0)},
+};
+#undef BQ
+
 /* Rigorous lower bound of the quintic over s in [0, 1]: its Bernstein coefficients on 16 sub-intervals. */
 static real transition_min_bound_into(const real *c, real *q)
 {
@@ -146,7 +160,7 @@ static real transition_min_bound_into(const real *c, real *q)
         }
         for (int r = 0; r < 6; r++) {
             real b = RC(0.0);
-            for (int i = 0; i < r + 1; i++) b += BLFQ_BINOM[r][i] / BLFQ_BINOM[5][i] * q[i];
+            for (int i = 0; i < r + 1; i++) b += BLFQ_BERN[r][i] * q[i]; /* C(r,i)/C(5,i) q_i */
             if (b < lo) lo = b;
         }
     }
