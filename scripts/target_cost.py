@@ -212,6 +212,8 @@ def emulate(elf: Path, cwd: Path, inputs: np.ndarray, controller: str) -> dict:
         "cycles_max": int(cycles.max()),
         "us_mean_at_168MHz": float(cycles.mean() / CLOCK_HZ * 1e6),
         "us_max_at_168MHz": float(cycles.max() / CLOCK_HZ * 1e6),
+        "us_p99_at_168MHz": float(np.percentile(cycles, 99) / CLOCK_HZ * 1e6),
+        "steps_over_budget": int(np.sum(cycles / CLOCK_HZ > BUDGET_S)),
         "last_rotor_forces": [float(v) for v in f_out],
         "cycles_by_function_at_sample_1": dict(sorted(by_fn.items(), key=lambda kv: -kv[1])[:10]),
     }
@@ -229,7 +231,8 @@ def flight_inputs(controller: str, n: int) -> np.ndarray:
 
     res = simulate_sil("paper", controller, "float32", ["duration_s=" + repr(n / 1000.0)])
     log = res.log[:n]
-    return np.column_stack([log[:, en.L_T], log[:, en.L_X : en.L_X + 12], log[:, en.L_REF : en.L_REF + 12]])
+    return np.column_stack([log[:, en.L_T], log[:, en.L_X : en.L_X + 12], log[:, en.L_REF : en.L_REF + 12],
+                            log[:, en.L_OUT : en.L_OUT + 4]])
 
 
 def main() -> None:
@@ -248,7 +251,7 @@ def main() -> None:
         (d / "main.c").write_text(MAIN)
         flags = [*ex.CFLAGS.split(), *ex.ARM_FLAGS.split(), "-DBLFQ_FLOAT32", "-Iinclude", "-fstack-usage",
                  "-ffunction-sections", "-fdata-sections"]
-        src = ["src/" + ex.C_SOURCES[args.controller], "src/blfq_scenario.c", "main.c"]
+        src = [str(Path("src", name)) for name in (ex.C_SOURCES[args.controller], "blfq_scenario.c")] + ["main.c"]
         run(["arm-none-eabi-gcc", *flags, "-specs=nosys.specs", "-Wl,--gc-sections", "-o", "step.elf", *src, "-lm"], d)
         elf = sizes(run(["arm-none-eabi-size", "step.elf"], d))["step.elf"]
         empty = d / "empty.c"
@@ -263,6 +266,8 @@ def main() -> None:
                 frames[name] = size
         inputs = flight_inputs(args.controller, args.steps)
         emu = emulate(d / "step.elf", d, inputs, args.controller)
+        # the last step's rotor forces, emulated (newlib's libm) against the host's float32 library (glibc's)
+        emu["rotor_forces_host_float32"] = [float(v) for v in inputs[-1, 25:29]]
     sc = ex.scenario_of(*_cfg(args.controller))
     report = {
         "controller": args.controller,
@@ -285,7 +290,8 @@ def main() -> None:
         f"{report['state_bytes']:,} B; {e['instructions_mean']:,.0f} instructions a step on average "
         f"({e['instructions_max']:,} at most, sample {e['instructions_max_step']}), about {e['cycles_mean']:,.0f} "
         f"cycles ({e['cycles_max']:,} at most): {e['us_mean_at_168MHz']:.0f} us ({e['us_max_at_168MHz']:.0f} us) "
-        f"at 168 MHz, against {BUDGET_S * 1e6:.0f} us",
+        f"at 168 MHz (p99 {e['us_p99_at_168MHz']:.0f} us; {e['steps_over_budget']} of {e['steps']} steps over), "
+        f"against {BUDGET_S * 1e6:.0f} us",
         file=sys.stderr,
     )
 

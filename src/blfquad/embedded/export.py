@@ -31,7 +31,10 @@ from blfquad.vectors import STATE as XSTATE
 
 # controller -> its C source (c/src); the step's C name is blfq_<ident>_step
 C_SOURCES = {"ftaqc": "blfq_ftaqc.c", "ftaqc-lag": "blfq_ftaqc_lag.c"}
-COMMON_SOURCES = ("src/blfq_blocks.h", "src/blfq_scenario.c", "include/blfq.h")
+# relative to c/ (and to the export): the sources in "src", the interface in "include"
+COMMON_SOURCES = tuple(
+    f"{d}/{n}" for d, n in (("src", "blfq_blocks.h"), ("src", "blfq_scenario.c"), ("include", "blfq.h"))
+)
 CFLAGS = "-std=c99 -O2 -Wall -Wextra -pedantic -ffp-contract=off"
 ARM_FLAGS = "-mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard"
 
@@ -245,8 +248,9 @@ ARM_SIZE ?= arm-none-eabi-size
 PRECISION ?= float64
 CFLAGS = {cflags} -Iinclude
 ARMFLAGS = {armflags} -fdata-sections -ffunction-sections
-SRCS = src/{source} src/blfq_scenario.c
-HDRS = include/blfq.h include/blfq_layout.h include/blfq_scenario.h src/blfq_blocks.h src/blfq_ftaqc.c
+S = src
+SRCS = $(S)/{source} $(S)/blfq_scenario.c
+HDRS = include/blfq.h include/blfq_layout.h include/blfq_scenario.h $(S)/blfq_blocks.h $(S)/blfq_ftaqc.c
 ifeq ($(PRECISION),float32)
 DEFS = -DBLFQ_FLOAT32
 else
@@ -265,8 +269,8 @@ arm: build/arm/libblfq.a
 
 build/arm/libblfq.a: $(SRCS) $(HDRS)
 \tmkdir -p build/arm
-\t$(ARM_CC) $(CFLAGS) -DBLFQ_FLOAT32 $(ARMFLAGS) -c src/{source} -o build/arm/{stem}.o
-\t$(ARM_CC) $(CFLAGS) -DBLFQ_FLOAT32 $(ARMFLAGS) -c src/blfq_scenario.c -o build/arm/blfq_scenario.o
+\t$(ARM_CC) $(CFLAGS) -DBLFQ_FLOAT32 $(ARMFLAGS) -c $(S)/{source} -o build/arm/{stem}.o
+\t$(ARM_CC) $(CFLAGS) -DBLFQ_FLOAT32 $(ARMFLAGS) -c $(S)/blfq_scenario.c -o build/arm/blfq_scenario.o
 \t$(ARM_AR) rcs $@ build/arm/{stem}.o build/arm/blfq_scenario.o
 
 clean:
@@ -286,7 +290,7 @@ of blfquad's numba step: the same equations, the same operations in the same ord
 - `include/blfq_scenario.h` (generated): this scenario's parameters `BLFQ_CP` ({cp_size} values: gains,
   barriers, the quantizer's level table, the nominal vehicle, each named after its field) and the fresh state
   `BLFQ_CS0` ({cs_size} values).
-- `src/{source}`, `src/blfq_blocks.h`: the controller; `src/blfq_scenario.c`: the scenario's entry points.
+- in `src`: `{source}` and `blfq_blocks.h`, the controller; `blfq_scenario.c`, the scenario's entry points.
 - `Makefile`: `make` (host shared library, `PRECISION=float64` or `float32`), `make arm` (`arm-none-eabi-gcc
   {armflags}`, float32).
 
