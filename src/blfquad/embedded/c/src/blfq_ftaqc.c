@@ -81,8 +81,17 @@ static blfq_channel channel_law(int i, real t, const real *track, const real *cp
     real z2 = e2 - q2;
     real phi2, phi2d;
     second_barrier(i, t, z2, cp, cs, &phi2, &phi2d);
+#ifdef BLFQ_FLOAT32
+    /* single precision: Phi^2 - z^2 as (Phi - |z|)(Phi + |z|), the same number without the cancellation of two
+     * squares near the barrier (relative error a few ulps at any margin, where the difference of squares loses
+     * eps / (2 margin)); float64 keeps the numba code's form, operation for operation */
+    real az1 = RFABS(z1), az2 = RFABS(z2);
+    real d1 = PYMAX((phi1 - az1) * (phi1 + az1), cp[F_BEPS] * phi1 * phi1);
+    real d2 = PYMAX((phi2 - az2) * (phi2 + az2), cp[F_BEPS] * phi2 * phi2);
+#else
     real d1 = PYMAX(phi1 * phi1 - z1 * z1, cp[F_BEPS] * phi1 * phi1);
     real d2 = PYMAX(phi2 * phi2 - z2 * z2, cp[F_BEPS] * phi2 * phi2);
+#endif
     real eta = z2 / d2; /* step 6 (eq. 38) */
     real west = rbf_estimate(i, e1, x2, eta, cp, cs);
     /* step 7: intermediate law (eq. 31, corrected cross term) */

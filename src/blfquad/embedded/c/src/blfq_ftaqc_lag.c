@@ -26,7 +26,12 @@ static real sized_delta(real big_delta, real w, real phi2, real kappa, real delt
 /* Item 7: the smallest delta_i for which eq. 37 is a stable sampled-data loop at the control step h. */
 static real sampled_floor(real big_delta, real z2, real phi2, real kappa, real h, real kh_max)
 {
+#ifdef BLFQ_FLOAT32
+    real az2 = RFABS(z2); /* the factored form in single precision, as channel_law's */
+    real d2 = PYMAX((phi2 - az2) * (phi2 + az2), BARRIER_EPS * phi2 * phi2);
+#else
     real d2 = PYMAX(phi2 * phi2 - z2 * z2, BARRIER_EPS * phi2 * phi2);
+#endif
     real slope = (phi2 * phi2 + z2 * z2) / (d2 * d2);
     return big_delta * big_delta * h * slope / ((RC(1.0) - kappa) * kh_max);
 }
