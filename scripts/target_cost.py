@@ -13,7 +13,8 @@
    the pipeline refill, a load/store multiple 1 + n, a 32-bit division 12 at most), with no flash wait states
    (the STM32F4's ART accelerator hides them on a hit; a miss costs 5 cycles at 168 MHz, not modelled).
 
-Usage: python scripts/target_cost.py [--controller ftaqc] [--steps 2000]   (needs arm-none-eabi-gcc and unicorn)
+Usage: python scripts/target_cost.py [--controller ftaqc ftaqc-lag] [--steps 2000] [--write]
+(needs arm-none-eabi-gcc, libnewlib-arm-none-eabi and unicorn; --write: the block in docs/flying-it.md)
 """
 
 from __future__ import annotations
@@ -235,23 +236,16 @@ def flight_inputs(controller: str, n: int) -> np.ndarray:
                             log[:, en.L_OUT : en.L_OUT + 4]])
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--controller", default="ftaqc", choices=list(ex.C_SOURCES))
-    ap.add_argument("--steps", type=int, default=2000)
-    args = ap.parse_args()
-    if shutil.which("arm-none-eabi-gcc") is None:
-        raise SystemExit("arm-none-eabi-gcc not found (Debian: apt-get install gcc-arm-none-eabi "
-                         "libnewlib-arm-none-eabi)")
-    version = subprocess.run(["arm-none-eabi-gcc", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+def measure(controller: str, steps: int, version: str) -> dict:
+    """The sizes and the emulated cost of one controller's float32 step."""
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
-        ex.write_export(d, ex.export_files(ex.scenario_of(*_cfg(args.controller))), force=False)
+        ex.write_export(d, ex.export_files(ex.scenario_of(*_cfg(controller))), force=False)
         objs = sizes(run(["make", "-s", "arm"], d))
         (d / "main.c").write_text(MAIN)
         flags = [*ex.CFLAGS.split(), *ex.ARM_FLAGS.split(), "-DBLFQ_FLOAT32", "-Iinclude", "-fstack-usage",
                  "-ffunction-sections", "-fdata-sections"]
-        src = [str(Path("src", name)) for name in (ex.C_SOURCES[args.controller], "blfq_scenario.c")] + ["main.c"]
+        src = [str(Path("src", name)) for name in (ex.C_SOURCES[controller], "blfq_scenario.c")] + ["main.c"]
         run(["arm-none-eabi-gcc", *flags, "-specs=nosys.specs", "-Wl,--gc-sections", "-o", "step.elf", *src, "-lm"], d)
         elf = sizes(run(["arm-none-eabi-size", "step.elf"], d))["step.elf"]
         empty = d / "empty.c"
@@ -264,13 +258,13 @@ def main() -> None:
             for line in su.read_text().splitlines():
                 name, size = line.split("\t")[0].rsplit(":", 1)[-1], int(line.split("\t")[1])
                 frames[name] = size
-        inputs = flight_inputs(args.controller, args.steps)
-        emu = emulate(d / "step.elf", d, inputs, args.controller)
+        inputs = flight_inputs(controller, steps)
+        emu = emulate(d / "step.elf", d, inputs, controller)
         # the last step's rotor forces, emulated (newlib's libm) against the host's float32 library (glibc's)
         emu["rotor_forces_host_float32"] = [float(v) for v in inputs[-1, 25:29]]
-    sc = ex.scenario_of(*_cfg(args.controller))
-    report = {
-        "controller": args.controller,
+    sc = ex.scenario_of(*_cfg(controller))
+    return {
+        "controller": controller,
         "compiler": version,
         "flags": f"{ex.CFLAGS} {ex.ARM_FLAGS} -DBLFQ_FLOAT32",
         "objects": objs,
@@ -283,17 +277,65 @@ def main() -> None:
         "emulation": emu,
         "budget_us": BUDGET_S * 1e6,
     }
-    print(json.dumps(report, indent=1))
-    e = emu
-    print(
-        f"{args.controller}: flash {report['step_flash_bytes']:,} B (the step, its constants and libm), state "
-        f"{report['state_bytes']:,} B; {e['instructions_mean']:,.0f} instructions a step on average "
-        f"({e['instructions_max']:,} at most, sample {e['instructions_max_step']}), about {e['cycles_mean']:,.0f} "
-        f"cycles ({e['cycles_max']:,} at most): {e['us_mean_at_168MHz']:.0f} us ({e['us_max_at_168MHz']:.0f} us) "
-        f"at 168 MHz (p99 {e['us_p99_at_168MHz']:.0f} us; {e['steps_over_budget']} of {e['steps']} steps over), "
-        f"against {BUDGET_S * 1e6:.0f} us",
-        file=sys.stderr,
-    )
+
+
+def markdown(reports: list[dict]) -> str:
+    rows = [
+        f"Measured with {reports[0]['compiler']}, `{reports[0]['flags']}`; the emulation over the first "
+        f"{reports[0]['emulation']['steps']:,} samples of `paper` (state carried), at 168 MHz.",
+        "",
+        "| | " + " | ".join(r["controller"] for r in reports) + " |",
+        "|---|" + "---:|" * len(reports),
+    ]
+
+    def row(name: str, f) -> str:
+        return f"| {name} | " + " | ".join(f(r) for r in reports) + " |"
+
+    rows += [
+        row("objects' .text (the step / the scenario's constants)", lambda r: " / ".join(
+            f"{v['text']:,} B" for k, v in r["objects"].items() if k != "(TOTALS)")),
+        row("objects' .data + .bss", lambda r: f"{sum(r['objects']['(TOTALS)'][k] for k in ('data', 'bss'))} B"),
+        row("flash of the step with libm, linked (target 32 KiB)", lambda r: f"{r['step_flash_bytes']:,} B"),
+        row("the state a caller owns, RAM (target 4 KiB)", lambda r: f"{r['state_bytes']:,} B"),
+        row("largest stack frame (the step's)", lambda r: f"{max(r['largest_stack_frames'].values())} B"),
+        row("instructions a step: mean / max", lambda r: f"{r['emulation']['instructions_mean']:,.0f} / "
+            f"{r['emulation']['instructions_max']:,}"),
+        row("cycles a step (estimate): mean / max", lambda r: f"{r['emulation']['cycles_mean']:,.0f} / "
+            f"{r['emulation']['cycles_max']:,}"),
+        row("time a step: mean / p99 / max (target 200 us)", lambda r: f"{r['emulation']['us_mean_at_168MHz']:.0f} / "
+            f"{r['emulation']['us_p99_at_168MHz']:.0f} / {r['emulation']['us_max_at_168MHz']:.0f} us"),
+        row("steps over 200 us (the slowest sample)", lambda r: f"{r['emulation']['steps_over_budget']} "
+            f"(sample {r['emulation']['instructions_max_step']})"),
+        row("emulated forces = host float32's (last sample)", lambda r: "yes" if np.allclose(
+            r["emulation"]["last_rotor_forces"], r["emulation"]["rotor_forces_host_float32"], rtol=1e-5, atol=0)
+            else "no"),
+    ]
+    return "\n".join(rows)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--controller", nargs="*", default=list(ex.C_SOURCES), choices=list(ex.C_SOURCES))
+    ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--write", action="store_true", help="replace the generated block in docs/flying-it.md")
+    args = ap.parse_args()
+    if shutil.which("arm-none-eabi-gcc") is None:
+        raise SystemExit("arm-none-eabi-gcc not found (Debian: apt-get install gcc-arm-none-eabi "
+                         "libnewlib-arm-none-eabi)")
+    version = subprocess.run(["arm-none-eabi-gcc", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    reports = [measure(c, args.steps, version) for c in args.controller]
+    print(json.dumps(reports, indent=1))
+    md = markdown(reports)
+    print(md, file=sys.stderr)
+    if args.write:
+        doc = Path(__file__).resolve().parents[1] / "docs" / "flying-it.md"
+        text = doc.read_text()
+        head, rest = text.split(BEGIN, 1)
+        _, tail = rest.split(END, 1)
+        doc.write_text(f"{head}{BEGIN}\n{md}\n{END}{tail}")
+
+
+BEGIN, END = "<!-- target-cost:begin -->", "<!-- target-cost:end -->"
 
 
 if __name__ == "__main__":
