@@ -67,6 +67,7 @@ nav:
   - Our controllers in RotorPy: rotorpy-adapter.md
   - Gymnasium environment: gym.md
   - Performance: performance.md
+  - Flying it: flying-it.md
   - Architecture: architecture.md
   - The paper and the code:
       - Derivation: derivation.md
