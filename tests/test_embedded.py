@@ -6,10 +6,12 @@ against the scenario; the SIL result's schema; the cross-build when arm-none-eab
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -215,3 +217,61 @@ def test_cross_build(tmp_path):
     dump = subprocess.run(["arm-none-eabi-objdump", "-d", str(tmp_path / "build/arm/blfq_ftaqc.o")],
                           capture_output=True, text=True).stdout
     assert "vmul.f32" in dump and ".f64" not in dump
+
+
+CONVERT_TEST = r"""
+#include "blfq_cf_convert.h"
+void convert(const float *quat, const float *gyro, const float *pos, const float *vel, double *meas,
+             const float *spos, const float *svel, const float *sacc, float yaw, float yaw_rate, double *ref)
+{
+    blfq_cf_measure(quat, gyro, pos, vel, meas);
+    blfq_cf_reference(spos, svel, sacc, yaw, yaw_rate, ref);
+}
+"""
+
+
+def test_crazyflie_conversions(tmp_path):
+    """The adapter's conversions (host build, float64): the attitude quaternion and the gyro's deg/s to the ZYX
+    angles and their rates, as blfquad's own plant/attitude.py computes them; the setpoint to the reference."""
+    import ctypes
+
+    from blfquad.plant.attitude import euler_rates, euler_to_quat
+
+    (tmp_path / "blfq_layout.h").write_text(ex.layout_header())
+    (tmp_path / "t.c").write_text(CONVERT_TEST)
+    inc = [f"-I{ex.c_dir() / 'include'}", f"-I{ex.c_dir() / 'crazyflie'}", f"-I{tmp_path}"]
+    done = subprocess.run(["cc", *ex.CFLAGS.split(), *inc, "-fPIC", "-shared", "-o", str(tmp_path / "t.so"),
+                           str(tmp_path / "t.c"), "-lm"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    lib = ctypes.CDLL(str(tmp_path / "t.so"))
+    f = np.ctypeslib.ndpointer(np.float32, flags="C")
+    d = np.ctypeslib.ndpointer(np.float64, flags="C")
+    lib.convert.argtypes = [f, f, f, f, d, f, f, f, ctypes.c_float, ctypes.c_float, d]
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        phi, theta, psi = rng.uniform(-1.2, 1.2), rng.uniform(-1.2, 1.2), rng.uniform(-3.0, 3.0)
+        pqr = rng.uniform(-3.0, 3.0, 3)
+        quat = np.array(euler_to_quat(phi, theta, psi), np.float32)
+        gyro = (np.degrees(pqr)).astype(np.float32)
+        pos, vel, spos, svel, sacc = (rng.normal(size=3).astype(np.float32) for _ in range(5))
+        meas, ref = np.zeros(12), np.zeros(12)
+        lib.convert(quat, gyro, pos, vel, meas, spos, svel, sacc, 30.0, -10.0, ref)
+        assert np.allclose(meas[3:6], [phi, theta, psi], atol=2e-6)
+        rates = euler_rates(float(meas[3]), float(meas[4]), *np.radians(gyro.astype(np.float64)))
+        assert np.allclose(meas[9:12], rates, rtol=1e-9, atol=1e-9)
+        assert np.array_equal(meas[0:3], pos) and np.array_equal(meas[6:9], vel)
+        assert np.array_equal(ref[0:9], np.concatenate([spos, svel, sacc]))
+        assert np.allclose(ref[9:12], [np.radians(30.0), np.radians(-10.0), 0.0])
+
+
+FIRMWARE = os.environ.get("CRAZYFLIE_FIRMWARE")
+
+
+@pytest.mark.skipif(not FIRMWARE or ARM is None, reason="set CRAZYFLIE_FIRMWARE to a crazyflie-firmware checkout "
+                    "(and install arm-none-eabi-gcc) to compile the adapter against its headers")
+def test_crazyflie_adapter_compiles_against_the_firmware(tmp_path):
+    done = subprocess.run([sys.executable, "scripts/crazyflie_app.py", "--firmware", FIRMWARE, "--out",
+                           str(tmp_path / "app")], capture_output=True, text=True,
+                          cwd=str(Path(__file__).resolve().parents[1]))
+    assert done.returncode == 0, done.stderr
+    assert "controllerOutOfTree" in done.stdout
