@@ -1,6 +1,7 @@
 """The figures of docs/flying-it.md, flown on today's code: the C twins in the loop against the numba engine.
 
-For ftaqc and ftaqc-lag, on `paper` (60 s), `hardware-like` (60 s) and RotorPy's crazyflie (20 s, 1 kHz):
+For ftaqc and ftaqc-lag, on `paper`, `hardware-like`, `crazyflie` (60 s each) and `crazyflie-rotorpy` (RotorPy's
+crazyflie, 20 s at 1 kHz):
 - float64 SIL against `blfquad run`'s flight (the engine; the Python loop with the compiled step on RotorPy): the
   largest relative difference of any logged output (rotor commands, U, u, Q(u), z, Phi, references, xi) and of
   the metrics;
@@ -37,11 +38,9 @@ AXES = ("x", "y", "z", "phi", "theta", "psi")
 
 
 def cases(rotorpy: bool) -> dict[str, tuple[str, list[str]]]:
-    out = {"paper": ("paper", []), "hardware-like": ("hardware-like", [])}
+    out = {"paper": ("paper", []), "hardware-like": ("hardware-like", []), "crazyflie (native)": ("crazyflie", [])}
     if rotorpy:
-        out["RotorPy crazyflie 20 s"] = (
-            "paper", ['plant.backend="rotorpy"', 'plant.rotorpy_vehicle="crazyflie"', "duration_s=20"]
-        )
+        out["crazyflie-rotorpy (20 s)"] = ("crazyflie-rotorpy", [])
     return out
 
 
@@ -185,7 +184,7 @@ def markdown(fig: dict) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--no-rotorpy", action="store_true", help="skip RotorPy's crazyflie (slow)")
+    ap.add_argument("--no-rotorpy", action="store_true", help="skip crazyflie-rotorpy (slow)")
     ap.add_argument("--write", action="store_true", help="replace the generated block in docs/flying-it.md")
     args = ap.parse_args()
     fig: dict = {"flights": {}}

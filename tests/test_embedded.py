@@ -85,8 +85,10 @@ def test_a_drift_fails_the_equivalence(tmp_path, monkeypatch):
         assert_close(ref.log, log, 1e-9, "drifted")
 
 
-@pytest.mark.parametrize("controller", C_CONTROLLERS)
-@pytest.mark.parametrize("scenario", ["paper", "hardware-like"])
+@pytest.mark.parametrize(
+    "controller, scenario",
+    [(c, s) for c in C_CONTROLLERS for s in ("paper", "hardware-like")] + [("ftaqc-lag", "crazyflie")],
+)
 def test_float32_keeps_the_barriers(controller, scenario):
     """Single precision: status ok, no violation of the compensated or the raw errors, and the metrics within 5 %
     of float64's (60 s)."""
