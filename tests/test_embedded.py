@@ -19,7 +19,7 @@ import pytest
 from blfquad.control import common as cm
 from blfquad.control.registry import SPECS
 from blfquad.embedded import export as ex
-from blfquad.embedded.sil import simulate_sil
+from blfquad.embedded.sil import compiler, simulate_sil
 from blfquad.simulation import engine as en
 from blfquad.simulation.runner import resolve, simulate
 
@@ -188,7 +188,8 @@ def test_host_build_is_clean(tmp_path):
     files = ex.export_files(ex.scenario_of(cfg, "ftaqc-lag", gains))
     ex.write_export(tmp_path, files, force=False)
     for prec in ("float64", "float32"):
-        done = subprocess.run(["make", "-s", f"PRECISION={prec}", "CFLAGS=" + ex.CFLAGS + " -Werror -Iinclude"],
+        done = subprocess.run(["make", "-s", f"PRECISION={prec}", f"CC={compiler()[0]}",
+                               "CFLAGS=" + ex.CFLAGS + " -Werror -Iinclude"],
                               cwd=tmp_path, capture_output=True, text=True)
         assert done.returncode == 0, done.stderr
     for name, text in files.items():
@@ -242,7 +243,7 @@ def test_crazyflie_conversions(tmp_path):
     (tmp_path / "blfq_layout.h").write_text(ex.layout_header())
     (tmp_path / "t.c").write_text(CONVERT_TEST)
     inc = [f"-I{ex.c_dir() / 'include'}", f"-I{ex.c_dir() / 'crazyflie'}", f"-I{tmp_path}"]
-    done = subprocess.run(["cc", *ex.CFLAGS.split(), *inc, "-fPIC", "-shared", "-o", str(tmp_path / "t.so"),
+    done = subprocess.run([compiler()[0], *ex.CFLAGS.split(), *inc, "-fPIC", "-shared", "-o", str(tmp_path / "t.so"),
                            str(tmp_path / "t.c"), "-lm"], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     lib = ctypes.CDLL(str(tmp_path / "t.so"))

@@ -35,7 +35,9 @@ def cache_root() -> Path:
 
 def compiler() -> tuple[str, str]:
     """(the host C compiler's command, its version line); ConfigError when there is none."""
-    cc = os.environ.get("CC", "cc")
+    import shutil
+
+    cc = os.environ.get("CC") or ("cc" if shutil.which("cc") else "gcc")
     try:
         done = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30)
     except (OSError, subprocess.TimeoutExpired) as exc:
