@@ -62,6 +62,18 @@ def test_float64_sil_is_the_engine(controller):
     assert sil.extra["implementation"]["precision"] == "float64"
 
 
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_the_compiled_and_the_python_loop_fly_the_same(precision):
+    """On the native plant SIL flies in the compiled loop (embedded/compiled_loop.py); the Python closed loop,
+    which flies RotorPy's plant, gives the same flight bit for bit (10 s of `hardware-like`: sensor noise, lag)."""
+    sets = ["duration_s=10"]
+    a = simulate_sil("hardware-like", "ftaqc-lag", precision, sets)
+    b = simulate_sil("hardware-like", "ftaqc-lag", precision, sets, loop="python")
+    assert a.extra["implementation"]["loop"].startswith("compiled")
+    assert b.extra["implementation"]["loop"].startswith("python")
+    assert np.array_equal(a.log, b.log) and np.array_equal(a.summary, b.summary)
+
+
 def test_a_drift_fails_the_equivalence(tmp_path, monkeypatch):
     """The equivalence can fail: one gain changed in the C's parameters (a twin that drifted) moves the flight."""
     from blfquad.embedded import sil as sl

@@ -3,10 +3,11 @@
 The export of the flight's scenario and controller (embedded/export.py) is built with the host compiler by its own
 Makefile, once per content: the folder is named after the SHA-256 of the sources, the compiler and the precision,
 under ``$BLFQUAD_C_CACHE`` (default ``~/.cache/blfquad/c``), and a later flight of the same content loads the
-library already built. The library is called through ctypes once per control sample, with its own compiled-in
-parameters (checked against the packed ones at load) and its own state, inside the Python closed loop
-(simulation/loop.py ``fly``): the same plant (native or RotorPy), sensing, quantizer bookkeeping, metrics and result
-as ``blfquad run``. The quantizer's transmissions the step notes in its state (``S_SENT``) are handed to the
+library already built. The library is called once per control sample, with its own compiled-in parameters (checked
+against the packed ones at load) and its own state: on the native plant from the engine's loop compiled with a
+ctypes function pointer in the place of the numba step (embedded/compiled_loop.py), on RotorPy's from the Python
+closed loop (simulation/loop.py ``fly``, through ctypes); the same plant, sensing, quantizer bookkeeping, metrics
+and result as ``blfquad run``. The quantizer's transmissions the step notes in its state (``S_SENT``) are handed to the
 loop's booking after each step.
 """
 
@@ -112,12 +113,9 @@ def load(path: Path, precision: str) -> ctypes.CDLL:
     return lib
 
 
-def sil_law(library: Library, cp: np.ndarray, cs: np.ndarray):
-    """The control law of the C library for ``fly`` (simulation/loop.py), and the state array it steps.
-
-    ``cp``: the packed parameters the library must have compiled in (checked, after the cast to its precision);
-    ``cs``: the loop's controller state, whose ``S_SENT`` slots the loop books: the law copies the step's notes
-    there (float64: ``cs`` is the library's state itself)."""
+def check_library(library: Library, cp: np.ndarray, cs: np.ndarray) -> None:
+    """ConfigError unless the library's sizes are the packed flight's and its compiled-in parameters are ``cp``
+    (cast to its precision)."""
     lib, dt = library.lib, library.dtype
     sizes = (lib.blfq_cp_size(), lib.blfq_cs_size(), lib.blfq_out_size(), lib.blfq_real_size())
     if sizes != (len(cp), len(cs), cm.OUT_SIZE, np.dtype(dt).itemsize):
@@ -125,6 +123,40 @@ def sil_law(library: Library, cp: np.ndarray, cs: np.ndarray):
     compiled_in = np.ctypeslib.as_array(lib.blfq_params(), shape=(len(cp),))
     if not np.array_equal(compiled_in, cp.astype(dt), equal_nan=True):
         raise ConfigError("blfquad sil: the library's compiled-in parameters differ from the packed scenario's")
+
+
+def fly_compiled(library: Library, p, log: bool) -> tuple[np.ndarray, np.ndarray, float]:
+    """The flight on the native plant in the compiled loop (embedded/compiled_loop.py): (summary, log, wall time)."""
+    from blfquad.embedded.compiled_loop import run_closed_loop_c
+    from blfquad.simulation import engine as en
+
+    check_library(library, p.cp, p.cs)
+    lib, dt = library.lib, library.dtype
+    rt = ctypes.c_float if dt is np.float32 else ctypes.c_double
+    vp = ctypes.c_void_p
+    step = ctypes.CFUNCTYPE(None, rt, vp, vp, vp, vp)(("blfq_step_flat", lib))
+    mb, rb, ob = np.zeros(12, dt), np.zeros(12, dt), np.zeros(cm.OUT_SIZE, dt)
+    ccs = np.zeros(len(p.cs), dt)
+    lib.blfq_init_flat(ccs.ctypes.data)
+    bufs = (mb, rb, ob, ccs, *(np.uint64(a.ctypes.data) for a in (mb, rb, ccs, ob)))
+    logarr = np.zeros((p.n_ctrl if log else 0, en.L_SIZE))
+    summary = en.new_summary()
+    x, f = p.x0.copy(), p.f0.copy()
+    with en.announce_compile(run_closed_loop_c, f"SIL loop ({library.precision})", 8):
+        t0 = time.perf_counter()
+        run_closed_loop_c(step, bufs, *p.args(x, f), logarr, summary)
+        wall = time.perf_counter() - t0
+    return summary, logarr, wall
+
+
+def sil_law(library: Library, cp: np.ndarray, cs: np.ndarray):
+    """The control law of the C library for ``fly`` (simulation/loop.py), and the state array it steps.
+
+    ``cp``: the packed parameters the library must have compiled in (checked, after the cast to its precision);
+    ``cs``: the loop's controller state, whose ``S_SENT`` slots the loop books: the law copies the step's notes
+    there (float64: ``cs`` is the library's state itself)."""
+    lib, dt = library.lib, library.dtype
+    check_library(library, cp, cs)
     step = lib.blfq_step_flat
     ccs = cs if dt is np.float64 else np.zeros(len(cs), dtype=dt)
     lib.blfq_init_flat(ccs.ctypes.data)
@@ -159,9 +191,11 @@ def sil_law(library: Library, cp: np.ndarray, cs: np.ndarray):
 
 
 def simulate_sil(scenario: str, controller: str, precision: str, sets: list[str] | None = None,
-                 seed: int | None = None, log: bool = True):
+                 seed: int | None = None, log: bool = True, loop: str = "auto"):
     """Fly ``scenario`` with the C library of ``controller`` at ``precision``; a Result whose ``extra`` has the
-    ``implementation`` block (language, precision, compiler and flags, the source hash)."""
+    ``implementation`` block (language, precision, compiler and flags, the source hash, the loop). ``loop``:
+    "auto" flies the native plant in the compiled loop (embedded/compiled_loop.py) and RotorPy's in the Python
+    closed loop; "python" flies both in the Python loop (the tests compare the two)."""
     from blfquad.simulation import engine as en
     from blfquad.simulation.build import pack
     from blfquad.simulation.loop import fly
@@ -177,12 +211,16 @@ def simulate_sil(scenario: str, controller: str, precision: str, sets: list[str]
     sc = ex.scenario_of(cfg, controller, gains)
     library = build(sc, precision)
     p = pack(cfg, controller, gains)
-    law, ccs = sil_law(library, p.cp, p.cs)
-    plant = plant_of(p)
-    summary, logarr, wall, failure = fly(plant, law, p, log)
-    extra = dict(plant.info)
-    extra["implementation"] = dict(library.info)
-    if failure is not None:
-        extra["controller_error"] = failure
+    if cfg.plant.backend == "native" and loop == "auto":
+        summary, logarr, wall = fly_compiled(library, p, log)
+        extra: dict = {"implementation": {**library.info, "loop": "compiled (numba, the engine's bookkeeping)"}}
+    else:
+        law, _ = sil_law(library, p.cp, p.cs)
+        plant = plant_of(p)
+        summary, logarr, wall, failure = fly(plant, law, p, log)
+        extra = dict(plant.info)
+        extra["implementation"] = {**library.info, "loop": "python (simulation/loop.py)"}
+        if failure is not None:
+            extra["controller_error"] = failure
     conf = resolved_config(cfg, controller, gains)
     return assemble(cfg, controller, conf, summary, logarr, en.transmissions(summary), wall, extra)
