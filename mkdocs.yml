@@ -71,6 +71,7 @@ nav:
   - Architecture: architecture.md
   - The paper and the code:
       - Derivation: derivation.md
+      - What Theorem 1 guarantees: theorem1.md
       - The barrier boundary: boundary.md
       - The quantizer: quantizer.md
       - FLS-PID: fls_pid.md
@@ -80,6 +81,7 @@ nav:
       - Actuation targets: actuation-targets.md
       - Actuation on held-out draws: actuation-heldout.md
       - Actuation ablation: actuation-ablation.md
+      - "Actuation: the theorem's constants": actuation-theorem-numbers.md
       - Predictions (2026-12-22): predictions/2026-12-22-actuation.md
       - Their results: predictions/2026-12-22-actuation-results.md
   - API reference:
