@@ -62,6 +62,28 @@ def test_float64_sil_is_the_engine(controller):
     assert sil.extra["implementation"]["precision"] == "float64"
 
 
+OPTIONS = [  # what the presets leave off, switched on: every branch of the twins flies
+    'boundary.kind="exponential"', "boundary2.adapt=true", 'quantizer.placement="commands"',
+    'quantizer.trigger="relative"', "quantizer.trigger_threshold=0.05", "controller.ftaqc-lag.mass_ratio_s=0.5",
+    "controller.ftaqc-lag.actuator_limits=true", "controller.ftaqc-lag.kh_max=0.5",
+    "controller.ftaqc-lag.governor_accel=2.0", "controller.ftaqc-lag.rate_bandwidth=[5, 5, 5, 20, 20, 10]",
+    "controller.ftaqc-lag.certainty=[true, true, true, false, false, false]",
+    "controller.ftaqc-lag.bias_gain=[1, 1, 1, 0, 0, 0]", "initial.position=[0.1, 1.4, 2.1]", "duration_s=10",
+]
+
+
+@pytest.mark.parametrize("options", [OPTIONS[:2] + OPTIONS[-2:], OPTIONS[2:5] + OPTIONS[-1:], OPTIONS[5:]],
+                         ids=["boundaries", "link", "ftaqc-lag items"])
+def test_float64_sil_is_the_engine_with_the_options_on(options):
+    """The branches the presets leave off (the exponential boundary, Phi_{i,2} adjusted, the quantizer at the
+    commands with an event trigger, ftaqc-lag's items 4, 6, 7, 9, 11, 12): the C twin is still the engine."""
+    controller = "ftaqc-lag"
+    ref = simulate("hardware-like", controller, sets=options)
+    sil = simulate_sil("hardware-like", controller, "float64", options)
+    assert_close(ref.log, sil.log, 1e-9, "the whole log")
+    assert_close(metrics(ref), metrics(sil), 1e-9, "metrics")
+
+
 @pytest.mark.parametrize("precision", ["float64", "float32"])
 def test_the_compiled_and_the_python_loop_fly_the_same(precision):
     """On the native plant SIL flies in the compiled loop (embedded/compiled_loop.py); the Python closed loop,

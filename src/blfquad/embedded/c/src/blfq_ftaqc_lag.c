@@ -11,7 +11,9 @@
  * 6. a start-up governor: the position channels track x_d(t) + o(t), o a quintic from the vehicle's offset;
  * 7. a sampled-data floor on delta_i (kh_max); 8. rotor allocation within the limits (control/allocation.py);
  * 9. a certainty-equivalent eq. 37 (u = -(Delta + b) + kappa u_37) with a bias estimate;
- * 10. a floor on the barrier denominators (packed as F_BEPS).
+ * 10. a floor on the barrier denominators (packed as F_BEPS);
+ * 11. the tilt against the model's vertical acceleration: u_1, u_2 scaled by an estimate of m / m_n (mass_ratio_s);
+ * 12. Farrell's magnitude- and rate-limited command filter on the actuator (actuator_limits).
  *
  * The twin of the numba code, as blfq_ftaqc.c is (tests/test_embedded.py). */
 #include "blfq_ftaqc.c"
@@ -100,7 +102,25 @@ static void push_acceleration(real bx, real by, real bz, const real *cp, real *c
     cs[B_HEAD] = (real)((head + 1) % MAX_DELAY_STEPS);
 }
 
-/* Item 1 on input k (0: U_1, 1..3: u_4..u_6): u, and xi_3 - v into *dq. Advances the actuator filter. */
+/* Item 12: one step of the magnitude- and rate-limited second-order filter of command-filtered backstepping
+ * (Farrell, Polycarpou, Sharma and Dong, IEEE TAC 2009), xi'' = 2 zeta w (S_R(w / (2 zeta) (S_M(v) - xi)) - xi'):
+ * the rate command r = S_R(...) held over the step, the rate state's first-order lag updated exactly and xi
+ * integrated with it. */
+static void limited_filter_advance(int k, real v, const real *cp, real *cs, int o_fs)
+{
+    int o = A_FP + k * FP_SIZE;
+    real wn = cp[o + FP_WN], damping = cp[o + FP_DAMPING];
+    real vm = PYMIN(PYMAX(v, cp[A_FLO + k]), cp[A_FHI + k]);
+    real xi = cs[o_fs + FS_XI], xd = cs[o_fs + FS_XIDOT];
+    real rate = cp[A_FRATE + k];
+    real r = PYMIN(PYMAX(RC(0.5) * wn / damping * (vm - xi), -rate), rate);
+    real dec = cp[A_FDEC];
+    cs[o_fs + FS_XI] = xi + r * cp[H_DT] + (xd - r) * (RC(1.0) - dec) / (RC(2.0) * damping * wn);
+    cs[o_fs + FS_XIDOT] = r + (xd - r) * dec;
+}
+
+/* Item 1 on input k (0: U_1, 1..3: u_4..u_6): u, and xi_3 - v into *dq. Advances the actuator filter (item 12's
+ * limited one where it is on). */
 static real actuator_lead(int k, real v, const real *cp, real *cs, real *dq)
 {
     if (cp[A_TAUN] == RC(0.0)) {
@@ -112,7 +132,11 @@ static real actuator_lead(int k, real v, const real *cp, real *cs, real *dq)
     filter_output_at(v, cs + o_fs, &xi3, &xi3_dot);
     real z3 = cs[B_A + k] - xi3;
     real u = cs[B_A + k] + cp[A_TAUN] * (xi3_dot - cp[A_K3] * z3);
-    filter_advance_at(v, cp + A_FP + k * FP_SIZE, cs + o_fs);
+    if (cp[A_FLIM] != RC(0.0)) {
+        limited_filter_advance(k, v, cp, cs, o_fs);
+    } else {
+        filter_advance_at(v, cp + A_FP + k * FP_SIZE, cs + o_fs);
+    }
     *dq = xi3 - v;
     return u;
 }
@@ -283,6 +307,7 @@ void blfq_ftaqc_lag_step(real t, const real *meas, const real *ref, const real *
 {
     if (cs[B_INIT] == RC(0.0)) { /* the thrust model starts at hover, as the plant does */
         cs[B_A] = cp[H_G];
+        cs[B_RHAT] = RC(1.0); /* item 11: the nominal mass until u_3 says otherwise */
         cs[B_INIT] = RC(1.0);
     }
     predict(meas, cp, cs);
@@ -302,6 +327,12 @@ void blfq_ftaqc_lag_step(real t, const real *meas, const real *ref, const real *
     real uy = lag_channel(1, t, ty, cp, cs, out, RFABS(oy));
     real tz[5] = {pz, vz, ref[REF_Z] + oz, ref[REF_VZ] + ozd, g_ff};
     real uz = lag_channel(2, t, tz, cp, cs, out, RFABS(oz));
+    if (cp[A_MRATIO_T] > RC(0.0)) { /* item 11: u_1, u_2 scaled by the estimated mass ratio before eqs. 49-50 */
+        real rr = PYMAX(uz, cp[H_U3MIN]) / PYMAX(cp[H_G] + ref[REF_AZ], cp[H_U3MIN]);
+        cs[B_RHAT] += cp[A_MRATIO_A] * (PYMIN(PYMAX(rr, RC(0.5)), RC(2.0)) - cs[B_RHAT]);
+        ux = ux * cs[B_RHAT];
+        uy = uy * cs[B_RHAT];
+    }
     real r[6];
     real v1 = position_stage(ux, uy, uz, ref[REF_PSI], cp, cs, out, r);
     real roll[5] = {meas[X_PHI], meas[X_PHI_DOT], r[0], r[2], RC(0.0)};
