@@ -1,7 +1,7 @@
 """The figures of docs/flying-it.md, flown on today's code: the C twins in the loop against the numba engine.
 
-For ftaqc and ftaqc-lag, on `paper`, `hardware-like`, `crazyflie` (60 s each) and `crazyflie-rotorpy` (RotorPy's
-crazyflie, 20 s at 1 kHz):
+For ftaqc and ftaqc-lag, on `paper`, `hardware-like`, `crazyflie` (60 s each) and RotorPy's crazyflie (`paper` with
+:data:`ROTORPY_CRAZYFLIE`, 20 s at 1 kHz):
 - float64 SIL against `blfquad run`'s flight (the engine; the Python loop with the compiled step on RotorPy): the
   largest relative difference of any logged output (rotor commands, U, u, Q(u), z, Phi, references, xi) and of
   the metrics;
@@ -35,12 +35,15 @@ ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "flying-it.md"
 BEGIN, END = "<!-- sil-figures:begin -->", "<!-- sil-figures:end -->"
 AXES = ("x", "y", "z", "phi", "theta", "psi")
+# RotorPy's crazyflie set on RotorPy's Multirotor, assumed as flown (its 72 ms rotor lag), 20 s: RotorPy is slow
+ROTORPY_CRAZYFLIE = ['plant.backend="rotorpy"', 'plant.rotorpy_vehicle="crazyflie"', "nominal.motor_tau_s=0.072",
+                     "duration_s=20"]
 
 
 def cases(rotorpy: bool) -> dict[str, tuple[str, list[str]]]:
     out = {"paper": ("paper", []), "hardware-like": ("hardware-like", []), "crazyflie (native)": ("crazyflie", [])}
     if rotorpy:
-        out["crazyflie-rotorpy (20 s)"] = ("crazyflie-rotorpy", [])
+        out["RotorPy crazyflie (20 s)"] = ("paper", ROTORPY_CRAZYFLIE)
     return out
 
 
@@ -184,7 +187,7 @@ def markdown(fig: dict) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--no-rotorpy", action="store_true", help="skip crazyflie-rotorpy (slow)")
+    ap.add_argument("--no-rotorpy", action="store_true", help="skip RotorPy's crazyflie (slow)")
     ap.add_argument("--write", action="store_true", help="replace the generated block in docs/flying-it.md")
     args = ap.parse_args()
     fig: dict = {"flights": {}}

@@ -20,14 +20,13 @@ from pathlib import Path
 
 import numpy as np
 
+from blfquad import vectors  # the module, not its layouts: a Layout is named where it is declared (test_layout)
 from blfquad.control import boundary, command_filter, common, ftaqc, quantizer, rbf
 from blfquad.control import ftaqc_lag as lag
 from blfquad.errors import ConfigError
 from blfquad.layout import Layout
 from blfquad.plant import params as pparams
 from blfquad.plant import sensing
-from blfquad.vectors import REFERENCE
-from blfquad.vectors import STATE as XSTATE
 
 # controller -> its C source (c/src); the step's C name is blfq_<ident>_step
 C_SOURCES = {"ftaqc": "blfq_ftaqc.c", "ftaqc-lag": "blfq_ftaqc_lag.c"}
@@ -40,7 +39,7 @@ ARM_FLAGS = "-mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard"
 
 # the blocks whose offsets the C reads, and the constants it needs besides
 LAYOUTS: tuple[Layout, ...] = (
-    common.HEADER, common.STATE_HEADER, common.ATT_REF, common.OUTPUT, XSTATE, REFERENCE,
+    common.HEADER, common.STATE_HEADER, common.ATT_REF, common.OUTPUT, vectors.STATE, vectors.REFERENCE,
     ftaqc.PARAMS, ftaqc.STATE, lag.PARAMS, lag.STATE, boundary.PARAMS, boundary.STATE, boundary.MEMO,
     command_filter.PARAMS, command_filter.STATE, quantizer.STATE, quantizer.TABLE, pparams.PARAMS, sensing.PARAMS,
 )
