@@ -327,9 +327,9 @@ void blfq_ftaqc_lag_step(real t, const real *meas, const real *ref, const real *
     real uy = lag_channel(1, t, ty, cp, cs, out, RFABS(oy));
     real tz[5] = {pz, vz, ref[REF_Z] + oz, ref[REF_VZ] + ozd, g_ff};
     real uz = lag_channel(2, t, tz, cp, cs, out, RFABS(oz));
-    if (cp[A_MRATIO_T] > RC(0.0)) { /* item 11: u_1, u_2 scaled by the estimated mass ratio before eqs. 49-50 */
+    if (cp[A_MRATIO_ON] != RC(0.0)) { /* item 11: u_1, u_2 scaled by r = min(1, u_3 / (g + z_d'')), eqs. 49-50 */
         real rr = PYMAX(uz, cp[H_U3MIN]) / PYMAX(cp[H_G] + ref[REF_AZ], cp[H_U3MIN]);
-        cs[B_RHAT] += cp[A_MRATIO_A] * (PYMIN(PYMAX(rr, RC(0.5)), RC(2.0)) - cs[B_RHAT]);
+        cs[B_RHAT] += cp[A_MRATIO_A] * (PYMIN(PYMAX(rr, RC(0.5)), RC(1.0)) - cs[B_RHAT]); /* never above eq. 49's */
         ux = ux * cs[B_RHAT];
         uy = uy * cs[B_RHAT];
     }
