@@ -161,6 +161,8 @@ WORLDS = [
     ['boundary.kind="constant"', 'boundary2.kind="constant"'],
     ['boundary.kind="exponential"', 'boundary2.kind="exponential"'],
     ['boundary.kind="constant"', "boundary2.adapt=true"],
+    ['sensor.kind="mocap"'],  # the difference estimator: the IMU's and the filter's keys change nothing
+    ['sensor.kind="mocap"', 'sensor.estimator="kalman"'],  # kalman: the difference's keys change nothing
 ]
 
 
@@ -175,6 +177,8 @@ def perturbed(value, info):
     if isinstance(value, str):
         args = typing.get_args(info.annotation)
         return next(a for a in args if a != value)
+    if value is None and "float" in str(info.annotation):  # an optional number (None: derived)
+        return 0.0013
     if value is None:
         return lambda t: np.zeros(12)
     if isinstance(value, list) and not value:

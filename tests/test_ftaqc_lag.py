@@ -164,7 +164,7 @@ def test_the_raw_error_is_monitored_beside_the_compensated_one():
     pp = np.zeros(P_SIZE)
     pp[P_FMIN], pp[P_FMAX] = 0.0, 10.0
     res = en.new_summary()
-    en.record_sample(0, 0.0, (x, ref, out), pp, (np.zeros(4), np.zeros(6)), res, np.zeros(0))
+    en.record_sample(0, 0.0, (x, ref, out, x), pp, (np.zeros(4), np.zeros(6)), res, np.zeros(0))
     assert res[en.R_VIOL] == 1 and res[en.R_VIOL_RAW] == 1
     assert res[en.R_MIN_MARGIN] == pytest.approx(0.5)
     assert res[en.R_MIN_MARGIN_RAW] == pytest.approx(-0.5)

@@ -103,8 +103,10 @@ def test_load_reads_a_folder_written_by_an_earlier_version_with_its_trajectory_c
     assert again["quantizer"] == {"transmissions": doc["quantizer"]["transmissions"]}  # no link figures invented
     with (OLD / "trajectory.csv").open(newline="") as fh:
         rows = list(csv.reader(fh))
-    assert [c.split(" [")[0] for c in rows[0]] == NAMES
-    np.testing.assert_array_equal(res.log, np.array(rows[1:], dtype=float))
+    old = len(rows[0])  # the columns of its layout: every column up to the estimate (issue 22), which it lacks
+    assert [c.split(" [")[0] for c in rows[0]] == NAMES[:old] and NAMES[old:] == [f"{n}_est" for n in NAMES[1:13]]
+    np.testing.assert_array_equal(res.log[:, :old], np.array(rows[1:], dtype=float))
+    assert np.isnan(res.log[:, old:]).all()
     assert res.log.shape == (20, en.L_SIZE) and res.log_every == 1
     shutil.copytree(OLD, tmp_path / "run")
     res.write(tmp_path / "run")  # written again by this version: the old CSV goes, result.json names the parquet

@@ -195,7 +195,9 @@ class QuadrotorEnv(gymnasium.Env):
         cm.monitor_constraints(t, e1, p.cp, self._cs, out)
         summary = self.summary
         viol0, sat0 = summary[en.R_VIOL], summary[en.R_SAT]
-        stop = en.record_sample(k, t, (plant.x, ref, out), plant.limits, (self._f_cmd, self._e), summary, self._row)
+        stop = en.record_sample(
+            k, t, (plant.x, ref, out, meas), plant.limits, (self._f_cmd, self._e), summary, self._row
+        )
         info = self._constraints(out)
         info["constraint_violation"] = int(summary[en.R_VIOL] > viol0)
         info["saturated"] = bool(summary[en.R_SAT] > sat0)

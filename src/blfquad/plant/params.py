@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from blfquad.layout import Layout
+from blfquad.plant.sensing import SP_SIZE
 
 G = 9.81  # gravity acceleration [m/s^2], eq. 1
 
@@ -44,7 +45,7 @@ PARAMS = Layout(
         ("FAULT_EFF", 1, "fraction of its thrust it still produces [1]"),
         ("MOTOR_TAU_DOWN", 1, "the motor lag while a rotor slows down [s]; 0 = MOTOR_TAU both ways"),
         ("LAG_SPEED", 1, "1: the lag acts on the rotor speed (thrust k Omega^2), 0: on the thrust [flag]"),
-        ("SENS", 8, "sensor parameters (plant/sensing.py SP_*, SP_SIZE of them: tests/test_layout.py) [SP_* units]"),
+        ("SENS", SP_SIZE, "sensor parameters (plant/sensing.py SP_*) [SP_* units]"),
     ],
     size="P_SIZE",
 )

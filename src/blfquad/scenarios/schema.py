@@ -389,29 +389,103 @@ class LimitsConfig(Strict):
 
 
 _MOCAP = applies({"kind": ["mocap"]})
+_DIFFERENCE = applies({"kind": ["mocap"], "estimator": ["difference"]})
+_KALMAN = applies({"kind": ["mocap"], "estimator": ["kalman"]})
+
+G0 = 9.80665  # [m/s^2] the standard gravity of a data sheet's g
+# The IMU's defaults: the Bosch BMI088 (the Crazyflie 2.1's IMU), its data sheet BST-BMI088-DS001's typical
+# figures where it gives one (docs/sensing.md); a figure it does not give is a stated choice.
+BMI088 = {
+    "accel_noise_density": 175e-6 * G0,  # 175 ug/sqrt(Hz) (data sheet, typical)
+    "accel_bias_walk": 1e-4,  # not in the data sheet: chosen [m/s^3/sqrt(Hz)]
+    "accel_bias_m_s2": 0.05,  # a residual after the pad's level calibration (the data sheet's offset: 20 mg)
+    "gyro_noise_density": 0.014 * 3.141592653589793 / 180.0,  # 0.014 deg/s/sqrt(Hz) (data sheet, typical)
+    "gyro_bias_walk": 1e-5,  # not in the data sheet: chosen [rad/s^2/sqrt(Hz)]
+    "gyro_bias_rad_s": 0.005,  # a residual after the at-rest calibration (the data sheet's offset: 1 deg/s)
+}
+# the part's own figure that "absurd" is measured against (1,000 times it is refused): the data sheet's offsets
+# for the biases, the defaults for the rest
+BMI088_SCALE = {
+    **BMI088,
+    "accel_bias_m_s2": 20e-3 * G0,
+    "gyro_bias_rad_s": 1.0 * 3.141592653589793 / 180.0,
+    "kalman_accel_noise_density": BMI088["accel_noise_density"],
+    "kalman_accel_bias_walk": BMI088["accel_bias_walk"],
+}
+ABSURD = 1000.0
 
 
 class SensorConfig(Strict):
-    """What the controller sees. ``ideal``: the true state. ``mocap``: motion-capture-like position at
-    ``position_rate_hz`` with noise and latency (velocity from the filtered difference of those samples), and
-    IMU-like attitude and rates every control step with noise (plant/sensing.py)."""
+    """What the controller sees. ``ideal``: the true state. ``mocap``: motion-capture-like position (and
+    orientation) at ``position_rate_hz`` with noise and latency, and one of two estimators: ``difference`` (the
+    velocity from the filtered difference of those samples, attitude and rates as the truth with noise every
+    step: plant/sensing.py) or ``kalman`` (an IMU, a BMI088's densities, and the flight stack's estimator fusing
+    it with the delayed samples: plant/estimation.py, docs/sensing.md)."""
 
     kind: Literal["ideal", "mocap"] = "ideal"
+    estimator: Literal["difference", "kalman"] = Field(
+        "difference", description="difference (the default) or kalman (IMU + filter)", json_schema_extra=_MOCAP
+    )
     position_rate_hz: PosFloat = Field(
         120.0, description="Hz, position sample rate (<= control rate)", json_schema_extra=_MOCAP
     )
     position_noise_m: NonNeg = Field(0.0005, description="m, std of position noise", json_schema_extra=_MOCAP)
     position_latency_s: NonNeg = Field(0.01, description="s, position latency (< 0.5 s)", json_schema_extra=_MOCAP)
     velocity_cutoff_hz: PosFloat = Field(
-        15.0, description="Hz, low-pass on the differenced velocity", json_schema_extra=_MOCAP
+        15.0, description="Hz, low-pass on the differenced velocity", json_schema_extra=_DIFFERENCE
     )
-    attitude_noise_rad: NonNeg = Field(0.002, description="rad, std of attitude noise", json_schema_extra=_MOCAP)
-    rate_noise_rad_s: NonNeg = Field(0.01, description="rad/s, std of body-rate noise", json_schema_extra=_MOCAP)
+    attitude_noise_rad: NonNeg = Field(
+        0.002,
+        description="rad, std of attitude noise (kalman: of the mocap orientation, at its rate)",
+        json_schema_extra=_MOCAP,
+    )
+    rate_noise_rad_s: NonNeg = Field(0.01, description="rad/s, std of body-rate noise", json_schema_extra=_DIFFERENCE)
+    accel_noise_density: NonNeg = Field(
+        BMI088["accel_noise_density"], description="m/s^2/sqrt(Hz), accelerometer white noise",
+        json_schema_extra=_KALMAN,
+    )
+    accel_bias_walk: NonNeg = Field(
+        BMI088["accel_bias_walk"], description="m/s^3/sqrt(Hz), accelerometer bias random walk",
+        json_schema_extra=_KALMAN,
+    )
+    accel_bias_m_s2: NonNeg = Field(
+        BMI088["accel_bias_m_s2"], description="m/s^2, std of the initial accelerometer bias", json_schema_extra=_KALMAN
+    )
+    gyro_noise_density: NonNeg = Field(
+        BMI088["gyro_noise_density"], description="rad/s/sqrt(Hz), gyro white noise", json_schema_extra=_KALMAN
+    )
+    gyro_bias_walk: NonNeg = Field(
+        BMI088["gyro_bias_walk"], description="rad/s^2/sqrt(Hz), gyro bias random walk", json_schema_extra=_KALMAN
+    )
+    gyro_bias_rad_s: NonNeg = Field(
+        BMI088["gyro_bias_rad_s"], description="rad/s, std of the initial gyro bias", json_schema_extra=_KALMAN
+    )
+    gyro_cutoff_hz: PosFloat = Field(
+        80.0, description="Hz, the rates' 2nd-order low-pass (the Crazyflie firmware's)", json_schema_extra=_KALMAN
+    )
+    attitude_crossover_hz: PosFloat = Field(
+        1.0, description="Hz, where the mocap orientation takes over from the gyro", json_schema_extra=_KALMAN
+    )
+    kalman_accel_noise_density: NonNeg | None = Field(
+        None, description="m/s^2/sqrt(Hz), the filter's (None: accel_noise_density)", json_schema_extra=_KALMAN
+    )
+    kalman_accel_bias_walk: NonNeg | None = Field(
+        None, description="m/s^3/sqrt(Hz), the filter's (None: accel_bias_walk)", json_schema_extra=_KALMAN
+    )
+    kalman_position_noise_m: NonNeg | None = Field(
+        None, description="m, the filter's (None: position_noise_m)", json_schema_extra=_KALMAN
+    )
 
     @model_validator(mode="after")
     def _latency(self) -> SensorConfig:
         if self.position_latency_s >= 0.5:
             raise ValueError(f"position_latency_s must be < 0.5 s, got {self.position_latency_s}")
+        for key, scale in BMI088_SCALE.items():
+            value = getattr(self, key)
+            if value is not None and value > ABSURD * scale:
+                raise ValueError(
+                    f"sensor.{key} = {value:g} is over {ABSURD:g} times the BMI088's {scale:.3g}: refused as absurd"
+                )
         return self
 
 
@@ -468,6 +542,12 @@ class Config(Strict):
             raise ValueError(
                 f"sensor.position_rate_hz ({self.sensor.position_rate_hz}) must be <= the control rate "
                 f"({1.0 / self.control_dt_s:g} Hz)"
+            )
+        se = self.sensor
+        if se.kind == "mocap" and se.estimator == "kalman" and se.gyro_cutoff_hz >= 0.5 / self.control_dt_s:
+            raise ValueError(
+                f"sensor.gyro_cutoff_hz ({se.gyro_cutoff_hz:g}) must be below half the control rate "
+                f"({0.5 / self.control_dt_s:g} Hz)"
             )
         if self.duration_s / self.control_dt_s > 5e7:
             raise ValueError("duration_s / control_dt_s must be at most 5e7 samples")

@@ -7,7 +7,8 @@ values of the source are written commented out, under one comment line saying wh
   on the reference at t = 0; the vehicle keys of ``[plant]`` are Table 1's on the native backend and the RotorPy
   parameter set's on the rotorpy one; those of ``[nominal]`` Table 1's (the RotorPy vehicle's eq.-2 equivalent on
   that backend), or with ``nominal.follow_plant = true`` the plant's;
-* they have no effect in this scenario (scenarios/effect.py): written, they would be refused at any other value.
+* they have no effect in this scenario (scenarios/effect.py): written, they would be refused at any other value;
+* they are optional and unset (``sensor.kalman_*``: None, derived from other keys; TOML has no null).
 
 So the file behaves as its source under further ``--set`` overrides too. Inside a list of tables
 (``disturbance.terms``) a key without effect is left out (an inline table takes no comment).
@@ -46,6 +47,9 @@ def toml_tables(doc: dict, prefix: str = "", follow: dict[str, str] | None = Non
     noted: set[str] = set()
     for k, v in doc.items():
         if isinstance(v, dict):
+            continue
+        if v is None:  # an optional key left unset (TOML has no null): derived from other keys
+            lines.append(f"# {toml_key(k)}: unset (None), derived from the keys above")
             continue
         why = follow.get(f"{prefix}{k}")
         if why is not None and why not in noted:

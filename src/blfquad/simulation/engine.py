@@ -97,11 +97,12 @@ LOG = Layout(
         ("REF", REF_SIZE, "the reference, REF_* (blfquad/vectors.py) [REF_* units]"),
         ("OUT", OUT_SIZE, "the controller's outputs, OUT_* (control/common.py) [OUT_* units]"),
         ("F", 4, "4 rotor force commands, clipped to the rotor limits [N]"),
+        ("EST", N_STATE, "the state the controller was given (the sensor's estimate), X_* [X_* units]"),
     ],
     size="L_SIZE",
 )
 (
-    L_T, L_X, L_REF, L_OUT, L_F, L_SIZE
+    L_T, L_X, L_REF, L_OUT, L_F, L_EST, L_SIZE
 ) = LOG.offsets()
 LOG.check(globals())
 
@@ -134,13 +135,14 @@ SUMMARY = Layout(
         ("LEVELS", 6, "6 distinct levels transmitted per slot (signed; codes beyond +-HIST_HALF share a bin) [1]"),
         ("ENTROPY", 6, "6 entropies [bits] of the transmitted levels per slot (their empirical distribution)"),
         ("ACT", AC_SIZE, "the actuation accumulators (simulation/actuation.py ACTUATION) [AC_* units]"),
+        ("EST_SSE", N_STATE, "sums over the samples of (estimate - truth)^2 per state, X_* [X_* units squared]"),
     ],
     size="R_SIZE",
 )
 (
     R_STATUS, R_STATUS_K, R_WHY, R_FIRST_VIOL_K, R_VIOL, R_VIOL_CH, R_MIN_MARGIN, R_SAMPLES, R_SAT, R_MAXE, R_SSE,
     R_SAT_K, R_SAT_ROTOR, R_MIN_MARGIN_RAW, R_VIOL_RAW, R_FROM_K, R_MSAMPLES, R_LINK, R_LINK_CH, R_TX, R_LEVELS,
-    R_ENTROPY, R_ACT, R_SIZE
+    R_ENTROPY, R_ACT, R_EST_SSE, R_SIZE
 ) = SUMMARY.offsets()
 SUMMARY.check(globals())
 
@@ -287,8 +289,18 @@ def check_constraints(k: int, x: np.ndarray, out: np.ndarray, e: np.ndarray, res
 
 
 @hot(forceinline=True)
-def log_row(t: float, x: np.ndarray, ref: np.ndarray, out: np.ndarray, f_cmd: np.ndarray, row: np.ndarray) -> None:
-    """The log row of a sample (``L_*``): time, state, reference, the controller's outputs, the clipped commands."""
+def count_estimation(x: np.ndarray, meas: np.ndarray, res: np.ndarray) -> None:
+    """The estimation error of the sample: (estimate - truth)^2 per state into ``R_EST_SSE``."""
+    for j in range(N_STATE):
+        d = meas[j] - x[j]
+        res[R_EST_SSE + j] += d * d
+
+
+@hot(forceinline=True)
+def log_row(t: float, sample: tuple, f_cmd: np.ndarray, row: np.ndarray) -> None:
+    """The log row of a sample (``L_*``): time, state, reference, the controller's outputs, the clipped commands,
+    the state the controller was given; ``sample = (x, ref, out, meas)``."""
+    x, ref, out, meas = sample
     row[L_T] = t
     for j in range(N_STATE):
         row[L_X + j] = x[j]
@@ -298,25 +310,28 @@ def log_row(t: float, x: np.ndarray, ref: np.ndarray, out: np.ndarray, f_cmd: np
         row[L_OUT + j] = out[j]
     for j in range(4):
         row[L_F + j] = f_cmd[j]
+    for j in range(N_STATE):
+        row[L_EST + j] = meas[j]
 
 
 @hot(forceinline=True)
 def record_sample(
     k: int, t: float, sample: tuple, pp: np.ndarray, scratch: tuple, res: np.ndarray, row: np.ndarray
 ) -> bool:
-    """The bookkeeping of sample k at time t, for any plant: ``sample = (x, ref, out)`` the true state, the
-    reference and the controller's outputs; clip the rotor commands to the limits of ``pp`` into ``f_cmd``
-    (:func:`clip_commands`), the tracking errors into ``e`` (``scratch = (f_cmd, e)``), the metrics and the
-    constraints, and the log ``row`` (an empty one: no log). True means stop (a non-finite command; the status
-    is set)."""
-    x, ref, out = sample
+    """The bookkeeping of sample k at time t, for any plant: ``sample = (x, ref, out, meas)`` the true state, the
+    reference, the controller's outputs and the state it was given; clip the rotor commands to the limits of
+    ``pp`` into ``f_cmd`` (:func:`clip_commands`), the tracking errors into ``e`` (``scratch = (f_cmd, e)``),
+    the metrics, the constraints and the estimation error, and the log ``row`` (an empty one: no log). True means
+    stop (a non-finite command; the status is set)."""
+    x, ref, out, meas = sample
     f_cmd, e = scratch
     finite = clip_commands(k, out, pp, f_cmd, res)
     tracking_errors(x, ref, out, e)
     count_errors(k, e, res)
     check_constraints(k, x, out, e, res)
+    count_estimation(x, meas, res)
     if row.shape[0] > 0:
-        log_row(t, x, ref, out, f_cmd, row)
+        log_row(t, sample, f_cmd, row)
     res[R_SAMPLES] = k + 1
     if not finite:
         res[R_STATUS] = STATUS_DIVERGED
@@ -354,9 +369,9 @@ def finish_sample(k: int, plant: tuple, run: tuple, scratch: tuple, res: np.ndar
     divergence (:func:`check_divergence`). True means stop."""
     pp, dp, x, f = plant
     n_sub, plant_dt, box = run[2], run[3], run[4]
-    ref, out, _, f_cmd, e, u, work, _, _ = scratch
+    ref, out, meas, f_cmd, e, u, work, _, _ = scratch
     t = k * (plant_dt * n_sub)
-    if record_sample(k, t, (x, ref, out), pp, (f_cmd, e), res, row):
+    if record_sample(k, t, (x, ref, out, meas), pp, (f_cmd, e), res, row):
         return True
     advance_plant(t, x, f, f_cmd, pp, dp, (n_sub, plant_dt), (work, u))
     return check_divergence(k, x, box, res)

@@ -194,7 +194,7 @@ def fly(plant: Plant, law: ControlLaw, p: Packed, log: bool) -> tuple[np.ndarray
                 break
             en.book_link(p.cs, book)
             row = logarr[k] if log else no_row
-            if en.record_sample(k, t, (plant.x, ref, out), plant.limits, (f_cmd, e), summary, row):
+            if en.record_sample(k, t, (plant.x, ref, out, meas), plant.limits, (f_cmd, e), summary, row):
                 break
             plant.advance(k, t, f_cmd, native)
             if en.check_divergence(k, plant.x, p.box, summary):

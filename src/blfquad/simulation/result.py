@@ -59,6 +59,8 @@ def log_columns() -> list[tuple[str, str]]:
     ]
     cols += out
     cols += [(f"f{j + 1}_limited", "N") for j in range(4)]  # rotor commands after the rotor limits (lag input)
+    state = cols[1 : 1 + 12]
+    cols += [(f"{name}_est", unit) for name, unit in state]  # the state the controller was given
     assert len(cols) == en.L_SIZE
     return cols
 
@@ -187,7 +189,8 @@ def read_trajectory(data: bytes, format: str) -> np.ndarray:
 
 DOC_KEYS = frozenset(
     "version scenario controller seed duration_s plant_dt_s control_dt_s status status_time_s status_detail metrics "
-    "metrics_window constraints quantizer rotor_saturated_samples actuation events samples trajectory wall_time_s "
+    "metrics_window constraints quantizer rotor_saturated_samples actuation estimation events samples trajectory "
+    "wall_time_s "
     "config".split()
 )  # result.json's own fields; any other is an ``extra`` (a backend's notes)
 
@@ -354,6 +357,12 @@ class Result:
         return sm.actuation(self.summary)
 
     @property
+    def estimation(self) -> dict[str, float]:
+        """The RMS error of the state the controller was given (the sensor's estimate) against the truth, per
+        state (simulation/summary.py :func:`~blfquad.simulation.summary.estimation`; result.json ``estimation``)."""
+        return sm.estimation(self.summary)
+
+    @property
     def events(self) -> dict[str, Any]:
         """Limits hit and faults injected during the flight (beyond ``status``)."""
         ev: dict[str, Any] = {}
@@ -456,6 +465,7 @@ class Result:
             "quantizer": {"transmissions": int(self.transmissions), **self.link},
             "rotor_saturated_samples": sm.rotor_saturated_samples(self.summary),
             "actuation": self.actuation,
+            "estimation": self.estimation,
             "events": self.events,
             "samples": self.samples,
             "trajectory": trajectory,

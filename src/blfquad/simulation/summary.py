@@ -211,6 +211,18 @@ def actuation(summary: np.ndarray) -> dict[str, Any]:
     return ac.decode(block, float(summary[en.R_SAT]), float(summary[en.R_SAMPLES]))
 
 
+STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "phi_dot", "theta_dot", "psi_dot")
+
+
+def estimation(summary: np.ndarray) -> dict[str, float]:
+    """The RMS error of the state the controller was given against the truth, per state over the samples flown
+    (result.json ``estimation``; 0 everywhere with the ideal sensor) [m, rad, m/s, rad/s]."""
+    n = max(float(summary[en.R_SAMPLES]), 1.0)
+    return {
+        name: float(np.sqrt(summary[en.R_EST_SSE + j] / n)) for j, name in enumerate(STATE_NAMES)
+    }
+
+
 def metric_values(summary: np.ndarray, transmissions: int, control_dt_s: float) -> dict[str, float | int | None]:
     """Every metric of :data:`METRICS` (as result.json gives them; None for a margin where no barrier applies)."""
     c = constraints(summary, control_dt_s)
@@ -273,6 +285,10 @@ def summary_from_doc(doc: dict[str, Any]) -> np.ndarray:
     if c.get("first_violation_channel") is not None:
         s[en.R_VIOL_CH] = AXES.index(c["first_violation_channel"])
     s[en.R_SAT] = doc.get("rotor_saturated_samples", 0)
+    for j, name in enumerate(STATE_NAMES):
+        rms = (doc.get("estimation") or {}).get(name)
+        if rms is not None:
+            s[en.R_EST_SSE + j] = _sum_of_squares(float(rms), max(float(n), 1.0))
     limit = doc.get("events", {}).get("rotor_limit")
     if limit:
         s[en.R_SAT_K] = sample(limit["first_time_s"])
