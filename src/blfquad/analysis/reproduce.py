@@ -3,7 +3,8 @@
 Flies the ``paper`` preset with ``ftaqc`` (the proposed scheme) and ``fls-pid`` (the paper's baseline), and
 ``ftaqc-lag``, ``pid`` and ``se3`` for context, then writes table3.json, table3.md, fig02.png, fig05.png ..
 fig12.png and each run's result.json and trajectory.parquet in a subfolder. The same five controllers then fly the
-comparison on ``hardware-like`` and on both tuned presets (:data:`COMPARISONS`), with wins/8 for each.
+comparison on ``hardware-like``, on both tuned presets and on ``flight-stack`` (:data:`COMPARISONS`), with wins/8
+for each.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ COMPARISONS = {
     "hardware-like": "motion-capture sensing (10 ms latency), 20 ms rotor lag, vehicle 10 % heavier than the model",
     "paper-tuned": "`paper` with every controller's gains tuned on the ideal plant with one budget",
     "hardware-tuned": "`hardware-like` with every controller's gains tuned on it with one budget",
+    "flight-stack": "`hardware-like`'s vehicle and motion capture with an IMU and a Kalman filter (docs/sensing.md)",
 }
 
 

@@ -11,7 +11,8 @@ delayed motion-capture samples. Compiled, seeded, bit-reproducible; docs/sensing
   random-walk bias, alike.
 
 **Attitude**: the gyro, corrected by the motion-capture orientation at its rate (a complementary filter with an
-integral term, Mahony's form on Euler angles): between samples the attitude integrates W^-1 (gyro - b_g); at each
+integral term, Mahony's form on Euler angles): between samples the attitude integrates W^-1 (gyro - b_g) (the
+trapezoid of two consecutive gyro samples); at each
 sample the error between the (delayed) mocap orientation and the estimate *of the same instant* (a ring of the
 estimates) corrects the attitude by ``SP_ATT_GAIN`` and the gyro bias by ``SP_BIAS_GAIN``, and the correction is
 carried into the ring so that the next sample does not count it twice. The Euler rates given to the controller
@@ -59,6 +60,7 @@ KF = Layout(
         ("XO", NX, "the mean re-propagated to now [m, m/s, m/s^2]"),
         ("ATT", 3, "the attitude estimate phi, theta, psi [rad]"),
         ("GBEST", 3, "the gyro bias estimate [rad/s]"),
+        ("ETA_DOT", 3, "the Euler rates of the previous sample's gyro, less the bias estimate [rad/s]"),
         ("LPF", 6, "the rate low-pass's state, two per axis (transposed direct form II) [rad/s]"),
         ("IMU", 6, "this sample's accelerometer [m/s^2] and gyro [rad/s] readings"),
         ("SCR", NX * NX, "scratch: F P; or the gain K, S^-1 and H P [SI units]"),
@@ -66,7 +68,8 @@ KF = Layout(
     size="KF_RING",
 )
 (
-    KF_VPREV, KF_ABIAS, KF_GBIAS, KF_HK, KF_XH, KF_PH, KF_XO, KF_ATT, KF_GBEST, KF_LPF, KF_IMU, KF_SCR, KF_RING
+    KF_VPREV, KF_ABIAS, KF_GBIAS, KF_HK, KF_XH, KF_PH, KF_XO, KF_ATT, KF_GBEST, KF_ETA_DOT, KF_LPF, KF_IMU, KF_SCR,
+    KF_RING
 ) = KF.offsets()
 KF.check(globals())
 

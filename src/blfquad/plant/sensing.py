@@ -224,10 +224,11 @@ def measure_kalman(
     p = aux[imu + 3] - aux[kf + es.KF_GBEST]
     q = aux[imu + 4] - aux[kf + es.KF_GBEST + 1]
     r = aux[imu + 5] - aux[kf + es.KF_GBEST + 2]
-    if k > 0:
-        es.euler_rates(aux, att, p, q, r, aux, scr)
-        for j in range(3):
-            aux[att + j] += h * aux[scr + j]
+    es.euler_rates(aux, att, p, q, r, aux, scr)
+    for j in range(3):
+        if k > 0:  # the trapezoid of the previous sample's rates and this one's
+            aux[att + j] += 0.5 * h * (aux[kf + es.KF_ETA_DOT + j] + aux[scr + j])
+        aux[kf + es.KF_ETA_DOT + j] = aux[scr + j]
     pf = es.lowpass(sp, o + es.EP_LPF, aux, kf + es.KF_LPF, p)
     qf = es.lowpass(sp, o + es.EP_LPF, aux, kf + es.KF_LPF + 2, q)
     rf = es.lowpass(sp, o + es.EP_LPF, aux, kf + es.KF_LPF + 4, r)
