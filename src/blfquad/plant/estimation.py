@@ -5,8 +5,9 @@ delayed motion-capture samples. Compiled, seeded, bit-reproducible; docs/sensing
 
 * the accelerometer measures the specific force in the body frame, R^T (a + g e_3), with a the vehicle's mean
   acceleration over the control interval just flown (the difference of the true velocities over h: what a
-  delta-velocity output gives), plus white noise (std ``SP_ACC_SIGMA``, the noise density over sqrt(h)) and a
-  random-walk bias (an initial draw of std ``SP_ACC_BIAS0``, then steps of std ``SP_ACC_WALK``);
+  delta-velocity output gives), plus white noise (std ``EP_ACC_SIGMA``, the noise density over sqrt(h)) and a
+  random-walk bias (an initial draw of std ``EP_ACC_BIAS0``, then a step of std ``EP_ACC_WALK`` at every mocap
+  sample: the random walk of the density, sampled at the mocap rate; a bias moves over seconds);
 * the gyro measures the body rates W(phi, theta) eta_dot (eta the Euler angles), plus white noise and a
   random-walk bias, alike.
 
@@ -14,9 +15,9 @@ delayed motion-capture samples. Compiled, seeded, bit-reproducible; docs/sensing
 integral term, Mahony's form on Euler angles): between samples the attitude integrates W^-1 (gyro - b_g) (the
 trapezoid of two consecutive gyro samples); at each
 sample the error between the (delayed) mocap orientation and the estimate *of the same instant* (a ring of the
-estimates) corrects the attitude by ``SP_ATT_GAIN`` and the gyro bias by ``SP_BIAS_GAIN``, and the correction is
+estimates) corrects the attitude by ``EP_ATT_GAIN`` and the gyro bias by ``EP_BIAS_GAIN``, and the correction is
 carried into the ring so that the next sample does not count it twice. The Euler rates given to the controller
-are W^-1 (gyro - b_g) through a second-order Butterworth low-pass (``SP_GYR_LPF``, the Crazyflie firmware's
+are W^-1 (gyro - b_g) through a second-order Butterworth low-pass (``EP_LPF``, the Crazyflie firmware's
 80 Hz by default).
 
 **Position, velocity and accelerometer bias**: a linear Kalman filter on (p, v, b_a) (9 states), driven by the
@@ -61,6 +62,7 @@ KF = Layout(
         ("ATT", 3, "the attitude estimate phi, theta, psi [rad]"),
         ("GBEST", 3, "the gyro bias estimate [rad/s]"),
         ("ETA_DOT", 3, "the Euler rates of the previous sample's gyro, less the bias estimate [rad/s]"),
+        ("TRIG", 6, "cos and sin of the attitude estimate's phi, theta, psi at the last sample [1]"),
         ("LPF", 6, "the rate low-pass's state, two per axis (transposed direct form II) [rad/s]"),
         ("IMU", 6, "this sample's accelerometer [m/s^2] and gyro [rad/s] readings"),
         ("SCR", NX * NX, "scratch: F P; or the gain K, S^-1 and H P [SI units]"),
@@ -68,8 +70,8 @@ KF = Layout(
     size="KF_RING",
 )
 (
-    KF_VPREV, KF_ABIAS, KF_GBIAS, KF_HK, KF_XH, KF_PH, KF_XO, KF_ATT, KF_GBEST, KF_ETA_DOT, KF_LPF, KF_IMU, KF_SCR,
-    KF_RING
+    KF_VPREV, KF_ABIAS, KF_GBIAS, KF_HK, KF_XH, KF_PH, KF_XO, KF_ATT, KF_GBEST, KF_ETA_DOT, KF_TRIG, KF_LPF, KF_IMU,
+    KF_SCR, KF_RING
 ) = KF.offsets()
 KF.check(globals())
 
@@ -96,10 +98,10 @@ EST_PARAMS = Layout(
     0,
     [
         ("ACC_SIGMA", 1, "accelerometer white noise per sample, density / sqrt(h) [m/s^2]"),
-        ("ACC_WALK", 1, "accelerometer bias random-walk step per sample, density sqrt(h) [m/s^2]"),
+        ("ACC_WALK", 1, "accelerometer bias random-walk step per mocap sample, density sqrt(period) [m/s^2]"),
         ("ACC_BIAS0", 1, "std of the initial accelerometer bias, per axis [m/s^2]"),
         ("GYR_SIGMA", 1, "gyro white noise per sample [rad/s]"),
-        ("GYR_WALK", 1, "gyro bias random-walk step per sample [rad/s]"),
+        ("GYR_WALK", 1, "gyro bias random-walk step per mocap sample [rad/s]"),
         ("GYR_BIAS0", 1, "std of the initial gyro bias, per axis [rad/s]"),
         ("LPF", 5, "the rate low-pass, b0 b1 b2 a1 a2 (butterworth2) [1]"),
         ("ATT_GAIN", 1, "the attitude correction per mocap sample, 2 w_c T (a fraction) [1]"),
@@ -156,15 +158,69 @@ def rotation(phi: float, theta: float, psi: float, r: np.ndarray, o: int) -> Non
 
 
 @hot(inline="always")
+def trig(phi: float, theta: float, psi: float, c: np.ndarray, o: int) -> None:
+    """cos phi, sin phi, cos theta, sin theta, cos psi, sin psi into c[o : o + 6] (six scalar calls, shared by
+    the rotation and the rate conversions of a sample)."""
+    c[o] = math.cos(phi)
+    c[o + 1] = math.sin(phi)
+    c[o + 2] = math.cos(theta)
+    c[o + 3] = math.sin(theta)
+    c[o + 4] = math.cos(psi)
+    c[o + 5] = math.sin(psi)
+
+
+@hot(inline="always")
+def rotation_of(c: np.ndarray, co: int, r: np.ndarray, o: int) -> None:
+    """:func:`rotation` from the attitude's :func:`trig` c[co:]."""
+    cf, sf, ct, st, cp, sp = c[co], c[co + 1], c[co + 2], c[co + 3], c[co + 4], c[co + 5]
+    r[o + 0] = cp * ct
+    r[o + 1] = cp * st * sf - sp * cf
+    r[o + 2] = cp * st * cf + sp * sf
+    r[o + 3] = sp * ct
+    r[o + 4] = sp * st * sf + cp * cf
+    r[o + 5] = sp * st * cf - cp * sf
+    r[o + 6] = -st
+    r[o + 7] = ct * sf
+    r[o + 8] = ct * cf
+
+
+@hot(inline="always")
+def body_rates_of(c: np.ndarray, co: int, eta_dot: np.ndarray, eo: int, w: np.ndarray, wo: int) -> None:
+    """Body rates w = W(phi, theta) eta_dot into w[wo:], the attitude's :func:`trig` c[co:]."""
+    cf, sf, ct, st = c[co], c[co + 1], c[co + 2], c[co + 3]
+    pd, td, yd = eta_dot[eo], eta_dot[eo + 1], eta_dot[eo + 2]
+    w[wo] = pd - st * yd
+    w[wo + 1] = cf * td + sf * ct * yd
+    w[wo + 2] = -sf * td + cf * ct * yd
+
+
+@hot(inline="always")
+def euler_rates_of(c: np.ndarray, co: int, p: float, q: float, r: float, out: np.ndarray, oo: int) -> None:
+    """Euler-angle rates W^-1(phi, theta) (p, q, r) into out[oo : oo + 3], the attitude's :func:`trig` c[co:]."""
+    cf, sf, ct, st = c[co], c[co + 1], c[co + 2], c[co + 3]
+    u = q * sf + r * cf
+    out[oo] = p + u * st / ct
+    out[oo + 1] = q * cf - r * sf
+    out[oo + 2] = u / ct
+
+
+@hot(inline="always")
 def propagate_mean(x: np.ndarray, o: int, ring: np.ndarray, s: int, h: float, g: float) -> None:
     """The mean x[o : o + 9] one step on with ring slot ``s`` (offset into ``ring``): the accelerometer R f and
     the rotation R of that sample, gravity g."""
-    for j in range(3):
-        a = ring[s + SL_AW + j] - (g if j == 2 else 0.0)
-        for m in range(3):
-            a -= ring[s + SL_R + 3 * j + m] * x[o + 6 + m]
-        x[o + j] += h * x[o + 3 + j] + 0.5 * h * h * a
-        x[o + 3 + j] += h * a
+    b0, b1, b2 = x[o + 6], x[o + 7], x[o + 8]
+    r = s + SL_R
+    a0 = ring[s + SL_AW] - (ring[r] * b0 + ring[r + 1] * b1 + ring[r + 2] * b2)
+    a1 = ring[s + SL_AW + 1] - (ring[r + 3] * b0 + ring[r + 4] * b1 + ring[r + 5] * b2)
+    a2 = ring[s + SL_AW + 2] - g - (ring[r + 6] * b0 + ring[r + 7] * b1 + ring[r + 8] * b2)
+    hh = 0.5 * h * h
+    v0, v1, v2 = x[o + 3], x[o + 4], x[o + 5]
+    x[o] += h * v0 + hh * a0
+    x[o + 1] += h * v1 + hh * a1
+    x[o + 2] += h * v2 + hh * a2
+    x[o + 3] = v0 + h * a0
+    x[o + 4] = v1 + h * a1
+    x[o + 5] = v2 + h * a2
 
 
 @hot(inline="always")
@@ -179,26 +235,44 @@ def predict(
     h, g, q_acc, q_bias = q
     propagate_mean(x, xo, ring, s, h, g)
     c2 = -0.5 * h * h
-    # M = F P (rows of F: p_j = p_j + h v_j + c2 R_j. b; v_j = v_j - h R_j. b; b = b)
-    for j in range(3):
-        for c in range(NX):
-            vp = p[po + (3 + j) * NX + c]
-            rb = 0.0
-            for m in range(3):
-                rb += ring[s + SL_R + 3 * j + m] * p[po + (6 + m) * NX + c]
-            scr[so + j * NX + c] = p[po + j * NX + c] + h * vp + c2 * rb
-            scr[so + (3 + j) * NX + c] = vp - h * rb
-            scr[so + (6 + j) * NX + c] = p[po + (6 + j) * NX + c]
-    # P' = M F^T + Q
+    # R into locals: the arrays may be one (the auxiliary state), so nothing read twice is left to memory
+    o = s + SL_R
+    r00, r01, r02 = ring[o], ring[o + 1], ring[o + 2]
+    r10, r11, r12 = ring[o + 3], ring[o + 4], ring[o + 5]
+    r20, r21, r22 = ring[o + 6], ring[o + 7], ring[o + 8]
+    # M = F P, rows 0..5 into scr (rows 6..8 are P's): M_p = P_p + h P_v + c2 R P_b, M_v = P_v - h R P_b
+    for c in range(NX):
+        b0, b1, b2 = p[po + 6 * NX + c], p[po + 7 * NX + c], p[po + 8 * NX + c]
+        rb0 = r00 * b0 + r01 * b1 + r02 * b2
+        rb1 = r10 * b0 + r11 * b1 + r12 * b2
+        rb2 = r20 * b0 + r21 * b1 + r22 * b2
+        v0, v1, v2 = p[po + 3 * NX + c], p[po + 4 * NX + c], p[po + 5 * NX + c]
+        scr[so + c] = p[po + c] + h * v0 + c2 * rb0
+        scr[so + NX + c] = p[po + NX + c] + h * v1 + c2 * rb1
+        scr[so + 2 * NX + c] = p[po + 2 * NX + c] + h * v2 + c2 * rb2
+        scr[so + 3 * NX + c] = v0 - h * rb0
+        scr[so + 4 * NX + c] = v1 - h * rb1
+        scr[so + 5 * NX + c] = v2 - h * rb2
+    # P' = M F^T + Q, row by row (a row of M read whole before its row of P' is written)
     for r_ in range(NX):
-        for j in range(3):
-            mv = scr[so + r_ * NX + 3 + j]
-            mb = 0.0
-            for m in range(3):
-                mb += scr[so + r_ * NX + 6 + m] * ring[s + SL_R + 3 * j + m]
-            p[po + r_ * NX + j] = scr[so + r_ * NX + j] + h * mv + c2 * mb
-            p[po + r_ * NX + 3 + j] = mv - h * mb
-            p[po + r_ * NX + 6 + j] = scr[so + r_ * NX + 6 + j]
+        mo = so + r_ * NX if r_ < 6 else po + r_ * NX
+        src = scr if r_ < 6 else p
+        m0, m1, m2 = src[mo], src[mo + 1], src[mo + 2]
+        m3, m4, m5 = src[mo + 3], src[mo + 4], src[mo + 5]
+        m6, m7, m8 = src[mo + 6], src[mo + 7], src[mo + 8]
+        mb0 = m6 * r00 + m7 * r01 + m8 * r02
+        mb1 = m6 * r10 + m7 * r11 + m8 * r12
+        mb2 = m6 * r20 + m7 * r21 + m8 * r22
+        d = po + r_ * NX
+        p[d] = m0 + h * m3 + c2 * mb0
+        p[d + 1] = m1 + h * m4 + c2 * mb1
+        p[d + 2] = m2 + h * m5 + c2 * mb2
+        p[d + 3] = m3 - h * mb0
+        p[d + 4] = m4 - h * mb1
+        p[d + 5] = m5 - h * mb2
+        p[d + 6] = m6
+        p[d + 7] = m7
+        p[d + 8] = m8
     for j in range(3):
         p[po + j * NX + j] += 0.25 * h * h * h * h * q_acc
         p[po + j * NX + 3 + j] += 0.5 * h * h * h * q_acc
@@ -256,27 +330,6 @@ def update(
                 + scr[ko + 3 * r_ + 1] * scr[ho + NX + c]
                 + scr[ko + 3 * r_ + 2] * scr[ho + 2 * NX + c]
             )
-
-
-@hot(inline="always")
-def body_rates(att: np.ndarray, ao: int, eta_dot: np.ndarray, eo: int, w: np.ndarray, wo: int) -> None:
-    """Body rates w = W(phi, theta) eta_dot (ZYX Euler angles att[ao:], their rates eta_dot[eo:]) into w[wo:]."""
-    cf, sf = math.cos(att[ao]), math.sin(att[ao])
-    ct, st = math.cos(att[ao + 1]), math.sin(att[ao + 1])
-    pd, td, yd = eta_dot[eo], eta_dot[eo + 1], eta_dot[eo + 2]
-    w[wo] = pd - st * yd
-    w[wo + 1] = cf * td + sf * ct * yd
-    w[wo + 2] = -sf * td + cf * ct * yd
-
-
-@hot(inline="always")
-def euler_rates(att: np.ndarray, ao: int, p: float, q: float, r: float, out: np.ndarray, oo: int) -> None:
-    """Euler-angle rates W^-1(phi, theta) (p, q, r) into out[oo : oo + 3]."""
-    cf, sf = math.cos(att[ao]), math.sin(att[ao])
-    ct, tt = math.cos(att[ao + 1]), math.tan(att[ao + 1])
-    out[oo] = p + (q * sf + r * cf) * tt
-    out[oo + 1] = q * cf - r * sf
-    out[oo + 2] = (q * sf + r * cf) / ct
 
 
 @hot(inline="always")

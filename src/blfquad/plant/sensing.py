@@ -161,7 +161,8 @@ def start_kalman(x: np.ndarray, sp: np.ndarray, aux: np.ndarray, kf: int) -> Non
         aux[kf + es.KF_GBEST + j] = 0.0
     for j in range(es.NX):
         aux[kf + es.KF_XO + j] = aux[kf + es.KF_XH + j]
-    es.body_rates(x, X_PHI, x, X_PHI_DOT, aux, kf + es.KF_IMU + 3)
+    es.trig(x[X_PHI], x[X_PHI + 1], x[X_PHI + 2], aux, kf + es.KF_TRIG)
+    es.body_rates_of(aux, kf + es.KF_TRIG, x, X_PHI_DOT, aux, kf + es.KF_IMU + 3)
     for j in range(3):  # the rate low-pass at rest on the initial rates
         w = aux[kf + es.KF_IMU + 3 + j]
         aux[kf + es.KF_LPF + 2 * j] = w * (1.0 - sp[o + es.EP_LPF])
@@ -171,31 +172,40 @@ def start_kalman(x: np.ndarray, sp: np.ndarray, aux: np.ndarray, kf: int) -> Non
 @hot(forceinline=True)
 def read_imu(k: int, h: float, x: np.ndarray, sp: np.ndarray, aux: np.ndarray, kf: int) -> None:
     """The IMU's sample k into aux[kf + KF_IMU:]: the accelerometer (the specific force over the interval just
-    flown, in the body frame) and the gyro (the body rates), each with its bias (a random walk) and white noise."""
+    flown, in the body frame) and the gyro (the body rates), each with its bias and white noise."""
     o = SP_EST
     g = sp[o + es.EP_G_PLANT]
-    if k > 0:
-        for j in range(3):
-            aux[kf + es.KF_ABIAS + j] += sp[o + es.EP_ACC_WALK] * np.random.standard_normal()
-        for j in range(3):
-            aux[kf + es.KF_GBIAS + j] += sp[o + es.EP_GYR_WALK] * np.random.standard_normal()
     scr = kf + es.KF_SCR
-    es.rotation(x[X_PHI], x[X_PHI + 1], x[X_PHI + 2], aux, scr)
+    es.trig(x[X_PHI], x[X_PHI + 1], x[X_PHI + 2], aux, scr)
+    es.rotation_of(aux, scr, aux, scr + 6)
     inv_h = 1.0 / h
+    r = scr + 6
+    if k > 0:
+        a0 = (x[X_VX] - aux[kf + es.KF_VPREV]) * inv_h
+        a1 = (x[X_VX + 1] - aux[kf + es.KF_VPREV + 1]) * inv_h
+        a2 = (x[X_VX + 2] - aux[kf + es.KF_VPREV + 2]) * inv_h + g  # a + g e3 [m/s^2], the world frame
+    else:
+        a0, a1, a2 = 0.0, 0.0, g
     for j in range(3):
-        dv = x[X_VX + j] - aux[kf + es.KF_VPREV + j] if k > 0 else 0.0
-        aux[scr + 9 + j] = dv * inv_h + (g if j == 2 else 0.0)  # a + g e3 [m/s^2], the world frame
         aux[kf + es.KF_VPREV + j] = x[X_VX + j]
-    for j in range(3):
-        f = 0.0
-        for m in range(3):
-            f += aux[scr + 3 * m + j] * aux[scr + 9 + m]  # R^T (a + g e3)
+    for j in range(3):  # R^T (a + g e3), then the bias and the noise
+        f = aux[r + j] * a0 + aux[r + 3 + j] * a1 + aux[r + 6 + j] * a2
         aux[kf + es.KF_IMU + j] = f + aux[kf + es.KF_ABIAS + j] + sp[o + es.EP_ACC_SIGMA] * np.random.standard_normal()
-    es.body_rates(x, X_PHI, x, X_PHI_DOT, aux, scr + 12)
+    es.body_rates_of(aux, scr, x, X_PHI_DOT, aux, scr + 15)
     for j in range(3):
         aux[kf + es.KF_IMU + 3 + j] = (
-            aux[scr + 12 + j] + aux[kf + es.KF_GBIAS + j] + sp[o + es.EP_GYR_SIGMA] * np.random.standard_normal()
+            aux[scr + 15 + j] + aux[kf + es.KF_GBIAS + j] + sp[o + es.EP_GYR_SIGMA] * np.random.standard_normal()
         )
+
+
+@hot(forceinline=True)
+def walk_biases(sp: np.ndarray, aux: np.ndarray, kf: int) -> None:
+    """One step of the IMU's bias random walks (at each mocap sample: a step of std density sqrt(period))."""
+    o = SP_EST
+    for j in range(3):
+        aux[kf + es.KF_ABIAS + j] += sp[o + es.EP_ACC_WALK] * np.random.standard_normal()
+    for j in range(3):
+        aux[kf + es.KF_GBIAS + j] += sp[o + es.EP_GYR_WALK] * np.random.standard_normal()
 
 
 @hot(forceinline=True)
@@ -217,31 +227,34 @@ def measure_kalman(
     if k == 0:
         start_kalman(x, sp, aux, kf)
     read_imu(k, h, x, sp, aux, kf)
-    # attitude: integrate the gyro (less its bias estimate), then the rates through the low-pass
+    # attitude: integrate the gyro less its bias estimate (the Euler rates at the last sample's attitude; the
+    # trapezoid of two samples), then its sines and cosines for this sample's rotation and rates
     att = kf + es.KF_ATT
     imu = kf + es.KF_IMU
     scr = kf + es.KF_SCR
+    tr = kf + es.KF_TRIG
     p = aux[imu + 3] - aux[kf + es.KF_GBEST]
     q = aux[imu + 4] - aux[kf + es.KF_GBEST + 1]
     r = aux[imu + 5] - aux[kf + es.KF_GBEST + 2]
-    es.euler_rates(aux, att, p, q, r, aux, scr)
+    es.euler_rates_of(aux, tr, p, q, r, aux, scr)
     for j in range(3):
-        if k > 0:  # the trapezoid of the previous sample's rates and this one's
+        if k > 0:
             aux[att + j] += 0.5 * h * (aux[kf + es.KF_ETA_DOT + j] + aux[scr + j])
         aux[kf + es.KF_ETA_DOT + j] = aux[scr + j]
+    es.trig(aux[att], aux[att + 1], aux[att + 2], aux, tr)
     pf = es.lowpass(sp, o + es.EP_LPF, aux, kf + es.KF_LPF, p)
     qf = es.lowpass(sp, o + es.EP_LPF, aux, kf + es.KF_LPF + 2, q)
     rf = es.lowpass(sp, o + es.EP_LPF, aux, kf + es.KF_LPF + 4, r)
+    es.euler_rates_of(aux, tr, pf, qf, rf, meas, X_PHI_DOT)
     # this sample's slot: the attitude estimate, the truth, the rotation, the accelerometer in the world frame
     for j in range(3):
         aux[cur + es.SL_ATT + j] = aux[att + j]
         aux[cur + es.SL_TRUE_ATT + j] = x[X_PHI + j]
-    es.rotation(aux[att], aux[att + 1], aux[att + 2], aux, cur + es.SL_R)
+    es.rotation_of(aux, tr, aux, cur + es.SL_R)
+    f0, f1, f2 = aux[imu], aux[imu + 1], aux[imu + 2]
     for j in range(3):
-        a = 0.0
-        for m in range(3):
-            a += aux[cur + es.SL_R + 3 * j + m] * aux[imu + m]
-        aux[cur + es.SL_AW + j] = a
+        rr = cur + es.SL_R + 3 * j
+        aux[cur + es.SL_AW + j] = aux[rr] * f0 + aux[rr + 1] * f1 + aux[rr + 2] * f2
     # the filter at the fusion horizon: predicted up to the instant the newest mocap sample measures
     hk = int(aux[kf + es.KF_HK])
     target = k - lat if k >= lat else 0
@@ -264,13 +277,14 @@ def measure_kalman(
         for j in range(3):
             e = aux[sl + es.SL_TRUE_ATT + j] + sp[SP_ATT_NOISE] * np.random.standard_normal() - aux[sl + es.SL_ATT + j]
             aux[scr + j] = e
-        es.body_rates(aux, att, aux, scr, aux, scr + 3)
+        es.body_rates_of(aux, tr, aux, scr, aux, scr + 3)
         for j in range(3):
             d = sp[o + es.EP_ATT_GAIN] * aux[scr + j]
             aux[att + j] += d
             for s in range(n_ring):
                 aux[ring + es.SL_SIZE * s + es.SL_ATT + j] += d
             aux[kf + es.KF_GBEST + j] -= sp[o + es.EP_BIAS_GAIN] * aux[scr + 3 + j]
+        walk_biases(sp, aux, kf)
         aux[AUX_PREV_T] = t
         aux[AUX_NEXT_T] += sp[SP_PERIOD]
     xo = kf + es.KF_XO
@@ -285,4 +299,3 @@ def measure_kalman(
         meas[X_X + j] = aux[xo + j]
         meas[X_VX + j] = aux[xo + 3 + j]
         meas[X_PHI + j] = aux[att + j]
-    es.euler_rates(aux, att, pf, qf, rf, meas, X_PHI_DOT)

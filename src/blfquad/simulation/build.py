@@ -147,18 +147,19 @@ def kalman(cfg: Config) -> bool:
 
 def estimator_params(cfg: Config) -> np.ndarray:
     """The IMU's and the estimator's parameters (plant/estimation.py ``EP_*``) from ``[sensor]``: per-sample
-    figures from the densities at the control step h (white noise density / sqrt(h), a random walk's step density
-    sqrt(h)); the filter's noise the IMU's unless the ``kalman_*`` keys say otherwise; the complementary gains
-    2 w_c T and w_c^2 T at the mocap period T (critically damped, w_c = 2 pi attitude_crossover_hz)."""
+    figures from the densities at the control step h (a white noise: density / sqrt(h)); the biases step at the
+    mocap samples (density sqrt(period)); the filter's noise is the IMU's unless the ``kalman_*`` keys say
+    otherwise; the complementary gains 2 w_c T and w_c^2 T at the mocap period T (critically damped, w_c = 2 pi
+    attitude_crossover_hz)."""
     se = cfg.sensor
     h = cfg.control_dt_s
     period = 1.0 / se.position_rate_hz
     ep = np.zeros(es.EP_SIZE)
     ep[es.EP_ACC_SIGMA] = se.accel_noise_density / np.sqrt(h)
-    ep[es.EP_ACC_WALK] = se.accel_bias_walk * np.sqrt(h)
+    ep[es.EP_ACC_WALK] = se.accel_bias_walk * np.sqrt(period)  # the biases walk at the mocap samples
     ep[es.EP_ACC_BIAS0] = se.accel_bias_m_s2
     ep[es.EP_GYR_SIGMA] = se.gyro_noise_density / np.sqrt(h)
-    ep[es.EP_GYR_WALK] = se.gyro_bias_walk * np.sqrt(h)
+    ep[es.EP_GYR_WALK] = se.gyro_bias_walk * np.sqrt(period)
     ep[es.EP_GYR_BIAS0] = se.gyro_bias_rad_s
     ep[es.EP_LPF : es.EP_LPF + 5] = es.butterworth2(se.gyro_cutoff_hz, h)
     wc = 2.0 * np.pi * se.attitude_crossover_hz
