@@ -63,6 +63,8 @@ nav:
   - Evidence: evidence.md
   - Reproducibility: reproducibility.md
   - Faults: faults.md
+  - Sensing and estimation: sensing.md
+  - Sensing figures: sensing-figures.md
   - RotorPy cross-check: rotorpy.md
   - Our controllers in RotorPy: rotorpy-adapter.md
   - Gymnasium environment: gym.md

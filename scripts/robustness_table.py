@@ -38,6 +38,19 @@ FAMILIES = {
         ],
         what="mocap sensing, lag 5-30 ms, mass 1.0-1.4 kg (model 1.2), disturbance x0.5-2, latency 0-15 ms",
     ),
+    # the same draws sensed by the flight stack: an IMU and the Kalman filter (issue 22, docs/sensing.md)
+    "realistic-kalman": dict(
+        scenario="mocap",
+        runs=300,
+        sets=["duration_s=20", "nominal.mass=1.2", 'sensor.estimator="kalman"'],
+        vary=[
+            "plant.motor_tau_s=uniform:0.005:0.03",
+            "plant.mass=uniform:1.0:1.4",
+            "disturbance.scale=uniform:0.5:2",
+            "sensor.position_latency_s=uniform:0:0.015",
+        ],
+        what="the realistic family's draws with the IMU and the Kalman filter (sensor.estimator = kalman)",
+    ),
     "rotor-lag": dict(
         scenario="paper",
         runs=100,

@@ -241,6 +241,14 @@ def test_difference_is_todays_sensor_bit_for_bit():
     assert build.initial_aux(build_config("hardware-like")).size == sn.aux_size(10)  # no estimator state
 
 
+def test_flight_stack_with_the_difference_estimator_is_hardware_like_bit_for_bit():
+    """flight-stack is hardware-like's vehicle and motion capture: only the estimator differs (docs/sensing.md)."""
+    a = blfquad.simulate("hardware-like", controller="se3", sets=["duration_s=2"])
+    b = blfquad.simulate("flight-stack", controller="se3", sets=["duration_s=2", 'sensor.estimator="difference"'])
+    np.testing.assert_array_equal(a.log, b.log)
+    np.testing.assert_array_equal(a.summary, b.summary)
+
+
 def test_a_kalman_flight_is_bit_reproducible_and_its_seed_matters():
     a = blfquad.simulate("flight-stack", controller="pid", sets=["duration_s=2"])
     b = blfquad.simulate("flight-stack", controller="pid", sets=["duration_s=2"])
