@@ -26,6 +26,7 @@ HOT_MODULES = [
     "blfquad.control.se3",
     "blfquad.plant.attitude",
     "blfquad.plant.dynamics",
+    "blfquad.plant.estimation",
     "blfquad.plant.mixing",
     "blfquad.plant.native",
     "blfquad.plant.sensing",

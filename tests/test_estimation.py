@@ -239,6 +239,7 @@ def test_difference_is_todays_sensor_bit_for_bit():
     np.testing.assert_array_equal(a.log, b.log)
     np.testing.assert_array_equal(a.summary, b.summary)
     assert build.initial_aux(build_config("hardware-like")).size == sn.aux_size(10)  # no estimator state
+    assert build.plant_vector(build_config("hardware-like"))[P_SENS + sn.SP_EST :].max() == 0.0
 
 
 def test_flight_stack_with_the_difference_estimator_is_hardware_like_bit_for_bit():

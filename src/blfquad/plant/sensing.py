@@ -30,16 +30,16 @@ from blfquad.layout import Layout
 from blfquad.plant import estimation as es
 from blfquad.vectors import N_STATE, X_PHI, X_PHI_DOT, X_VX, X_X
 
+# the sensor model's code in SP_KIND (plant/sensors.py registers each model with its code)
 KIND_IDEAL = 0.0
-KIND_MOCAP = 1.0
-EST_DIFFERENCE = 0.0
-EST_KALMAN = 1.0
+KIND_MOCAP = 1.0  # mocap, sensor.estimator = "difference"
+KIND_KALMAN = 2.0  # mocap, sensor.estimator = "kalman"
 
 PARAMS = Layout(
     "SP_",
     0,
     [
-        ("KIND", 1, "KIND_IDEAL (0) or KIND_MOCAP (1) [1]"),
+        ("KIND", 1, "the sensor model: KIND_IDEAL (0), KIND_MOCAP (1: difference) or KIND_KALMAN (2) [1]"),
         ("PERIOD", 1, "position sample period [s] (1 / sensor.position_rate_hz)"),
         ("POS_NOISE", 1, "position noise std [m] (sensor.position_noise_m)"),
         ("LATENCY", 1, "position latency [control steps] (a whole number)"),
@@ -47,14 +47,13 @@ PARAMS = Layout(
         ("ATT_NOISE", 1, "attitude noise std [rad]"),
         ("RATE_NOISE", 1, "Euler-rate noise std [rad/s]"),
         ("SEED", 1, "the run's seed of numba's generator [1]"),
-        ("ESTIMATOR", 1, "EST_DIFFERENCE (0) or EST_KALMAN (1) [1]"),
         ("EST", es.EP_SIZE, "the IMU's and the estimator's parameters (plant/estimation.py EP_*) [EP_* units]"),
     ],
     size="SP_SIZE",
 )
 (
-    SP_KIND, SP_PERIOD, SP_POS_NOISE, SP_LATENCY, SP_VEL_CUTOFF, SP_ATT_NOISE, SP_RATE_NOISE, SP_SEED,
-    SP_ESTIMATOR, SP_EST, SP_SIZE
+    SP_KIND, SP_PERIOD, SP_POS_NOISE, SP_LATENCY, SP_VEL_CUTOFF, SP_ATT_NOISE, SP_RATE_NOISE, SP_SEED, SP_EST,
+    SP_SIZE
 ) = PARAMS.offsets()
 PARAMS.check(globals())
 
@@ -84,22 +83,38 @@ def aux_size(latency_steps: int, kalman: bool = False) -> int:
 
 @hot()
 def seed_sensor(sp: np.ndarray) -> None:
-    """Seed numba's generator for this flight (only when the sensor draws noise)."""
-    if sp[SP_KIND] == KIND_MOCAP:
+    """Seed numba's generator for this flight (only when the sensor draws noise: every model but the ideal)."""
+    if sp[SP_KIND] != KIND_IDEAL:
         np.random.seed(int(sp[SP_SEED]))
 
 
 @hot(forceinline=True)
 def measure(k: int, t: float, h: float, x: np.ndarray, meas: np.ndarray, sp: np.ndarray, aux: np.ndarray) -> None:
     """The measurement at control sample k (time t, control step h) of the true state x into meas (both laid
-    out as blfquad/vectors.py ``STATE``)."""
-    if sp[SP_KIND] != KIND_MOCAP:
-        for j in range(N_STATE):
-            meas[j] = x[j]
-        return
-    if sp[SP_ESTIMATOR] == EST_KALMAN:
+    out as blfquad/vectors.py ``STATE``), by the sensor model of ``sp[SP_KIND]`` (plant/sensors.py): one line a
+    model, each with this signature."""
+    code = sp[SP_KIND]
+    if code == KIND_MOCAP:
+        measure_difference(k, t, h, x, meas, sp, aux)
+    elif code == KIND_KALMAN:
         measure_kalman(k, t, h, x, meas, sp, aux)
-        return
+    else:
+        measure_ideal(k, t, h, x, meas, sp, aux)
+
+
+@hot(forceinline=True)
+def measure_ideal(k: int, t: float, h: float, x: np.ndarray, meas: np.ndarray, sp: np.ndarray, aux: np.ndarray) -> None:
+    """``ideal``: the true state."""
+    for j in range(N_STATE):
+        meas[j] = x[j]
+
+
+@hot(forceinline=True)
+def measure_difference(
+    k: int, t: float, h: float, x: np.ndarray, meas: np.ndarray, sp: np.ndarray, aux: np.ndarray
+) -> None:
+    """``mocap`` with ``sensor.estimator = "difference"`` (the module docstring): the held, delayed, noisy
+    position; its filtered difference; attitude and rates as the truth with white noise."""
     lat = int(sp[SP_LATENCY])
     n_ring = lat + 1
     slot = k % n_ring

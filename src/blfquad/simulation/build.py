@@ -10,8 +10,8 @@ from blfquad.control import common as cm
 from blfquad.control.boundary import BP_SIZE, boundary_params
 from blfquad.control.command_filter import FP_SIZE, filter_params
 from blfquad.control.quantizer import QT_SIZE, quantizer_table
-from blfquad.plant import estimation as es
 from blfquad.plant import sensing as sn
+from blfquad.plant import sensors
 from blfquad.plant.params import (
     P_FAULT_EFF,
     P_FAULT_ROTOR,
@@ -124,71 +124,21 @@ def plant_vector(cfg: Config) -> np.ndarray:
     pp[P_FAULT_EFF] = pl.rotor_fault_effectiveness
     pp[P_MOTOR_TAU_DOWN] = pl.motor_tau_down_s
     pp[P_LAG_SPEED] = 1.0 if pl.motor_lag_on == "speed" else 0.0
-    se = cfg.sensor
-    sp = pp[P_SENS : P_SENS + sn.SP_SIZE]
-    sp[sn.SP_KIND] = sn.KIND_MOCAP if se.kind == "mocap" else sn.KIND_IDEAL
-    sp[sn.SP_PERIOD] = 1.0 / se.position_rate_hz
-    sp[sn.SP_POS_NOISE] = se.position_noise_m
-    sp[sn.SP_LATENCY] = latency_steps(cfg)
-    sp[sn.SP_VEL_CUTOFF] = se.velocity_cutoff_hz
-    sp[sn.SP_ATT_NOISE] = se.attitude_noise_rad
-    sp[sn.SP_RATE_NOISE] = se.rate_noise_rad_s
-    sp[sn.SP_SEED] = cfg.seed
-    if kalman(cfg):
-        sp[sn.SP_ESTIMATOR] = sn.EST_KALMAN
-        sp[sn.SP_EST : sn.SP_EST + es.EP_SIZE] = estimator_params(cfg)
+    pp[P_SENS : P_SENS + sn.SP_SIZE] = sensors.model_for(cfg).pack(cfg)
     return pp
+
+
+latency_steps = sensors.latency_steps  # the position latency in whole control steps (plant/sensors.py)
 
 
 def kalman(cfg: Config) -> bool:
     """Whether the flight stack's estimator runs (``sensor.kind = "mocap"``, ``sensor.estimator = "kalman"``)."""
-    return cfg.sensor.kind == "mocap" and cfg.sensor.estimator == "kalman"
-
-
-def estimator_params(cfg: Config) -> np.ndarray:
-    """The IMU's and the estimator's parameters (plant/estimation.py ``EP_*``) from ``[sensor]``: per-sample
-    figures from the densities at the control step h (a white noise: density / sqrt(h)); the biases step at the
-    mocap samples (density sqrt(period)); the filter's noise is the IMU's unless the ``kalman_*`` keys say
-    otherwise; the complementary gains 2 w_c T and w_c^2 T at the mocap period T (critically damped, w_c = 2 pi
-    attitude_crossover_hz)."""
-    se = cfg.sensor
-    h = cfg.control_dt_s
-    period = 1.0 / se.position_rate_hz
-    ep = np.zeros(es.EP_SIZE)
-    ep[es.EP_ACC_SIGMA] = se.accel_noise_density / np.sqrt(h)
-    ep[es.EP_ACC_WALK] = se.accel_bias_walk * np.sqrt(period)  # the biases walk at the mocap samples
-    ep[es.EP_ACC_BIAS0] = se.accel_bias_m_s2
-    ep[es.EP_GYR_SIGMA] = se.gyro_noise_density / np.sqrt(h)
-    ep[es.EP_GYR_WALK] = se.gyro_bias_walk * np.sqrt(period)
-    ep[es.EP_GYR_BIAS0] = se.gyro_bias_rad_s
-    ep[es.EP_LPF : es.EP_LPF + 5] = es.butterworth2(se.gyro_cutoff_hz, h)
-    wc = 2.0 * np.pi * se.attitude_crossover_hz
-    ep[es.EP_ATT_GAIN] = min(2.0 * wc * period, 1.0)
-    ep[es.EP_BIAS_GAIN] = wc * wc * period
-    acc = se.accel_noise_density if se.kalman_accel_noise_density is None else se.kalman_accel_noise_density
-    walk = se.accel_bias_walk if se.kalman_accel_bias_walk is None else se.kalman_accel_bias_walk
-    pos = se.position_noise_m if se.kalman_position_noise_m is None else se.kalman_position_noise_m
-    ep[es.EP_Q_ACC] = acc * acc / h
-    ep[es.EP_Q_BIAS] = walk * walk * h
-    ep[es.EP_R_POS] = max(pos * pos, 1e-12)  # a floor: the innovation's covariance stays invertible
-    ep[es.EP_P0_POS] = ep[es.EP_R_POS]
-    ep[es.EP_P0_VEL] = 1e-4  # (0.01 m/s)^2: the vehicle starts on its pad, its velocity known
-    ep[es.EP_P0_BIAS] = max(se.accel_bias_m_s2**2, 1e-8)
-    ep[es.EP_G] = vehicle(cfg.nominal).gravity
-    ep[es.EP_G_PLANT] = vehicle(cfg.plant).gravity
-    return ep
-
-
-def latency_steps(cfg: Config) -> int:
-    """The sensor latency in whole control steps (0 for the ideal sensor)."""
-    if cfg.sensor.kind != "mocap":
-        return 0
-    return int(round(cfg.sensor.position_latency_s / cfg.control_dt_s))
+    return sensors.model_for(cfg).code == sn.KIND_KALMAN
 
 
 def initial_aux(cfg: Config) -> np.ndarray:
-    """The plant's auxiliary state: rotor forces at hover, then the sensor state."""
-    aux = np.zeros(sn.aux_size(latency_steps(cfg), kalman(cfg)))
+    """The plant's auxiliary state: rotor forces at hover, then the sensor model's state (plant/sensors.py)."""
+    aux = np.zeros(sensors.model_for(cfg).aux_size(cfg))
     aux[sn.AUX_F : sn.AUX_F + 4] = vehicle(cfg.plant).hover_thrust_per_rotor
     return aux
 
