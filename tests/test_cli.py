@@ -97,11 +97,12 @@ def test_run_writes_a_zstd_parquet_trajectory_with_units_and_one_row_per_control
     assert [(f.name, f.metadata) for f in schema] == [(n, {b"unit": u.encode()}) for n, u in log_columns()]
     assert all(f.type == pa.float64() for f in schema)
     meta = pq.ParquetFile(path).metadata
-    codecs = {meta.row_group(g).column(j).compression for g in range(meta.num_row_groups) for j in range(83)}
+    groups, columns = range(meta.num_row_groups), range(meta.num_columns)
+    codecs = {meta.row_group(g).column(j).compression for g in groups for j in columns}
     assert codecs == {"ZSTD"}
     table = pq.read_table(path)
     names = table.column_names
-    assert len(set(names)) == len(names) == 83
+    assert len(set(names)) == len(names) == 95  # 83, then the 12 columns of the estimate (issue 22)
     assert {"t", "x", "y", "z", "phi", "theta", "psi", "x_ref", "f1_limited"} <= set(names)
     doc = json.loads((out / "result.json").read_text())
     n = round(doc["duration_s"] / doc["control_dt_s"])
@@ -125,7 +126,7 @@ def test_run_format_csv_writes_a_csv_with_units_in_the_header(tmp_path):
     assert not bad, bad
     names = [h.split(" [")[0] for h in header]
     assert header[names.index("x")] == "x [m]" and header[names.index("t")] == "t [s]"
-    assert data.shape == (500, 83)
+    assert data.shape == (500, 95)
     doc = json.loads((out / "result.json").read_text())
     assert doc["trajectory"]["file"] == "trajectory.csv" and doc["trajectory"]["format"] == "csv"
 
