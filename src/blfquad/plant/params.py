@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from blfquad.layout import Layout
+from blfquad.plant.sensing import SP_SIZE
 
 G = 9.81  # gravity acceleration [m/s^2], eq. 1
 
@@ -46,7 +47,7 @@ PARAMS = Layout(
         ("LAG_SPEED", 1, "1: the lag acts on the rotor speed (thrust k Omega^2), 0: on the thrust [flag]"),
         ("CMD_DELAY", 1, "transport delay of the rotor commands, in whole control intervals; 0 = none [steps]"),
         ("CMD_RING", 1, "where the commands' ring starts in the plant's auxiliary state (plant/native.py) [index]"),
-        ("SENS", 8, "sensor parameters (plant/sensing.py SP_*, SP_SIZE of them: tests/test_layout.py) [SP_* units]"),
+        ("SENS", SP_SIZE, "sensor parameters (plant/sensing.py SP_*) [SP_* units]"),
     ],
     size="P_SIZE",
 )

@@ -11,6 +11,7 @@ from blfquad.control.boundary import BP_SIZE, boundary_params
 from blfquad.control.command_filter import FP_SIZE, filter_params
 from blfquad.control.quantizer import QT_SIZE, quantizer_table
 from blfquad.plant import sensing as sn
+from blfquad.plant import sensors
 from blfquad.plant.native import command_ring_size
 from blfquad.plant.params import (
     P_CMD_DELAY,
@@ -127,25 +128,17 @@ def plant_vector(cfg: Config) -> np.ndarray:
     pp[P_MOTOR_TAU_DOWN] = pl.motor_tau_down_s
     pp[P_LAG_SPEED] = 1.0 if pl.motor_lag_on == "speed" else 0.0
     pp[P_CMD_DELAY] = command_delay_steps(cfg)
-    pp[P_CMD_RING] = sn.aux_size(latency_steps(cfg))  # after the sensor's state (initial_aux)
-    se = cfg.sensor
-    sp = pp[P_SENS : P_SENS + sn.SP_SIZE]
-    sp[sn.SP_KIND] = sn.KIND_MOCAP if se.kind == "mocap" else sn.KIND_IDEAL
-    sp[sn.SP_PERIOD] = 1.0 / se.position_rate_hz
-    sp[sn.SP_POS_NOISE] = se.position_noise_m
-    sp[sn.SP_LATENCY] = latency_steps(cfg)
-    sp[sn.SP_VEL_CUTOFF] = se.velocity_cutoff_hz
-    sp[sn.SP_ATT_NOISE] = se.attitude_noise_rad
-    sp[sn.SP_RATE_NOISE] = se.rate_noise_rad_s
-    sp[sn.SP_SEED] = cfg.seed
+    pp[P_CMD_RING] = sensors.model_for(cfg).aux_size(cfg)  # after the sensor's state (initial_aux)
+    pp[P_SENS : P_SENS + sn.SP_SIZE] = sensors.model_for(cfg).pack(cfg)
     return pp
 
 
-def latency_steps(cfg: Config) -> int:
-    """The sensor latency in whole control steps (0 for the ideal sensor)."""
-    if cfg.sensor.kind != "mocap":
-        return 0
-    return int(round(cfg.sensor.position_latency_s / cfg.control_dt_s))
+latency_steps = sensors.latency_steps  # the position latency in whole control steps (plant/sensors.py)
+
+
+def kalman(cfg: Config) -> bool:
+    """Whether the flight stack's estimator runs (``sensor.kind = "mocap"``, ``sensor.estimator = "kalman"``)."""
+    return sensors.model_for(cfg).code == sn.KIND_KALMAN
 
 
 def command_delay_steps(cfg: Config) -> int:
@@ -154,9 +147,10 @@ def command_delay_steps(cfg: Config) -> int:
 
 
 def initial_aux(cfg: Config) -> np.ndarray:
-    """The plant's auxiliary state: rotor forces at hover, then the sensor state, then (with a transport delay
-    of the commands) the commands' ring, filled with hover (plant/native.py ``delayed_commands``)."""
-    n_sensor = sn.aux_size(latency_steps(cfg))
+    """The plant's auxiliary state: rotor forces at hover, then the sensor model's state (plant/sensors.py),
+    then (with a transport delay of the commands) the commands' ring, filled with hover (plant/native.py
+    ``delayed_commands``)."""
+    n_sensor = sensors.model_for(cfg).aux_size(cfg)
     d = command_delay_steps(cfg)
     aux = np.zeros(n_sensor + command_ring_size(d))
     hover = vehicle(cfg.plant).hover_thrust_per_rotor
