@@ -99,8 +99,8 @@ MIN_RATE_HZ: dict[str, dict[str, float | None]] = {
     # per RotorPy parameter set as it is: the lowest of MEASURED_RATES_HZ from which every higher one flew hover
     # and circle in scripts/rotorpy_adapter_rates.py (None: at none of them); docs/rotorpy-adapter.md
     "qdrone": {"pid": 100.0, "fls-pid": 100.0, "se3": 100.0, "ftaqc": 500.0, "ftaqc-lag": 100.0},
-    "hummingbird": {"pid": 100.0, "fls-pid": 100.0, "se3": 100.0, "ftaqc": 100.0, "ftaqc-lag": 200.0},
-    "crazyflie": {"pid": 1000.0, "fls-pid": 500.0, "se3": 100.0, "ftaqc": None, "ftaqc-lag": 200.0},
+    "hummingbird": {"pid": 100.0, "fls-pid": 100.0, "se3": 100.0, "ftaqc": 100.0, "ftaqc-lag": 100.0},
+    "crazyflie": {"pid": 1000.0, "fls-pid": 500.0, "se3": 100.0, "ftaqc": None, "ftaqc-lag": 100.0},
 }
 """Lowest control rate [Hz] measured to fly, per vehicle and built-in controller (docs/rotorpy-adapter.md)."""
 
