@@ -72,7 +72,7 @@ def test_specs_parse_each_kind() -> None:
         ("reference.kind=choice:circle,square", "reference.kind"),
         ("initial.position[3]=uniform:0:1", "index 3 out of range"),
         ("plant.mass[0]=uniform:1:2", "plant.mass is not a list"),
-        ("controller.ftaqc.k1=[1,2]", "controller 'ftaqc' is not the one flown (pid)"),
+        ("controller.ftaqc.k1=[1,2]", "has no effect: pid flies, not ftaqc"),
         ("seed=[1,2]", "seed: cannot be varied"),
         ("plant.rotor_fault_index=uniform:0:3", "plant.rotor_fault_index"),
     ],

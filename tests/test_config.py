@@ -325,7 +325,7 @@ def test_set_with_an_empty_key_is_refused(item):
 @pytest.mark.parametrize("value", ["[1", "1.2.3", "{a=", "'unterminated"])
 def test_set_value_that_is_not_toml_is_refused(value):
     msg = error_of(sets=[f"plant.mass={value}"])
-    assert "not a TOML value" in msg and repr(value) in msg
+    assert msg.startswith(f"--set plant.mass={value}: not a TOML value"), msg  # the key named, then the value
 
 
 def test_set_through_a_value_that_is_not_a_table_is_refused():

@@ -112,8 +112,12 @@ def test_the_same_key_acts_once_what_it_needs_is_set():
     assert cfg.boundary.alpha == 2.0  # Phi_{i,2} takes alpha from [boundary]
 
 
-def test_a_key_set_to_its_default_while_inert_is_accepted_and_switching_a_kind_back_works():
-    build_config("paper", ["sensor.position_noise_m=0.0005", "wind.kind=none", 'plant.rotorpy_vehicle="qdrone"'])
+def test_a_key_a_file_sets_to_its_default_while_inert_is_accepted_and_switching_a_kind_back_works(tmp_path):
+    (tmp_path / "mine.toml").write_text(
+        'inherit = "paper"\n[sensor]\nposition_noise_m = 0.0005\n[wind]\nkind = "none"\n'
+        '[plant]\nrotorpy_vehicle = "qdrone"\n'
+    )
+    assert build_config(str(tmp_path / "mine.toml")).sensor.kind == "ideal"
     # mocap's keys are the defaults: the kind can be switched back without resetting them
     assert build_config("mocap", ['sensor.kind="ideal"']).sensor.kind == "ideal"
     # step-disturbance's step is not: switching its kind back names it
@@ -121,6 +125,26 @@ def test_a_key_set_to_its_default_while_inert_is_accepted_and_switching_a_kind_b
         build_config("step-disturbance", ['disturbance.kind="paper"'])
     reset = ["disturbance.step=[0,0,0,0,0,0]", "disturbance.step_time_s=0"]
     build_config("step-disturbance", ['disturbance.kind="paper"', *reset])
+
+
+@pytest.mark.parametrize(
+    ("sets", "key"),
+    [
+        (['sensor.kind="ideal"', "sensor.position_latency_s=0.01"], "sensor.position_latency_s"),  # its default
+        (["sensor.position_noise_m=0.0005"], "sensor.position_noise_m"),  # paper flies ideal sensing
+        (["wind.kind=none"], "wind.kind"),  # the native plant has no wind
+        (['plant.rotorpy_vehicle="qdrone"'], "plant.rotorpy_vehicle"),
+        (["disturbance={kind='paper', step=[0,0,0,0,0,0]}"], "disturbance.step"),  # a key of a table given whole
+    ],
+)
+def test_a_key_set_explicitly_is_refused_without_effect_even_at_its_default(sets, key):
+    with pytest.raises(ConfigError, match=rf"^{key}: has no effect with "):
+        build_config("paper", sets)
+
+
+def test_a_key_set_explicitly_at_its_default_that_acts_is_accepted():
+    cfg = build_config("paper", ['sensor.kind="mocap"', "sensor.position_latency_s=0.01"])
+    assert cfg.sensor.position_latency_s == 0.01
 
 
 def test_a_file_and_its_inherit_chain_are_checked_like_set(tmp_path: Path):

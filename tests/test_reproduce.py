@@ -91,3 +91,30 @@ def test_the_engine_warmer_says_each_engine_it_has_and_a_failing_one_does_not_ha
     bad.wait_for("pid")  # the helper raised on the first name: it ends, and waiting ends with it
     bad.close()
     assert "pid" not in bad.ready and (bad.proc is None or bad.proc.returncode != 0)
+
+
+def test_the_console_tables_fit_80_columns_with_every_name_whole():
+    """Issue 24: at 80 columns (a terminal, a log file) no cell wraps and ftaqc-lag is not cut to ftaqc-..."""
+    import io
+
+    from rich.console import Console
+
+    from blfquad.analysis.reproduce import ACTUATION_ROWS, console_tables
+
+    big = {a: {"mvte": 12.3456, "rmsvte": 0.0123} for a in TABLE_AXES}
+    act = {k: 1234567 if fmt.startswith(",") else 0.987 for k, _, fmt in ACTUATION_ROWS}  # 60 s: < 60,000 samples
+    doc = {"measured": {c: big for c in CONTROLLERS}, "actuation": {c: act for c in CONTROLLERS}}
+    buf = io.StringIO()
+    console = Console(file=buf, width=80, force_terminal=False, color_system=None)
+    for tab in console_tables(doc):
+        console.print(tab)
+    lines = buf.getvalue().splitlines()
+    assert max(len(line) for line in lines) <= 80
+    assert not any("..." in line or "\u2026" in line for line in lines)  # nothing cut
+    for c in CONTROLLERS:  # one line per source in each Table 3 table, all four states on it
+        rows = [line for line in lines if line.split()[:2] == ["sim", c]]
+        assert len(rows) == 2 and all(line.count("12.3456") == 4 or line.count("0.0123") == 4 for line in rows), rows
+    header = next(line for line in lines if "ftaqc-lag" in line and "fls-pid" in line)  # the actuation table's
+    assert all(c in header.split() for c in CONTROLLERS)
+    assert sum(line.count("1,234,567") == 5 for line in lines) == 3  # each count row whole, on one line
+    assert "U1 std [m/s^2]" in buf.getvalue() and "MVTE [m, rad]" in buf.getvalue()  # brackets are text

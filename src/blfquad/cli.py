@@ -23,7 +23,7 @@ from typer.core import TyperGroup
 
 from blfquad._version import __version__
 from blfquad.control.registry import SPECS
-from blfquad.scenarios.loader import ConfigError
+from blfquad.scenarios.loader import ConfigError, check_flown_tables, set_keys
 
 # click's exception classes, from whichever click this typer uses (recent typer versions vendor their own copy)
 UsageError = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
@@ -204,14 +204,18 @@ def run(
     try:
         ctrl = load_controller(controller)  # a registered name, or FILE.py:Name / module:Name
         cfg, _ = resolve(scenario, ctrl if isinstance(ctrl, str) else None, set_ or [], seed)  # before any file
+        check_flown_tables(set_keys(set_), ctrl if isinstance(ctrl, str) else None)
         check_log_size(cfg)
     except ConfigError as exc:
         fail(str(exc))
+    created = not out_path.exists()
     out_dir = check_out_dir(out_path)
     try:
         with console.status(f"flying {scenario} with {controller} ..."):
             res = simulate(scenario, ctrl, sets=set_ or [], seed=seed)
-    except ConfigError as exc:
+    except ConfigError as exc:  # refused in flight (a Python controller's wrong return): nothing is written
+        if created:
+            remove_if_empty(out_dir)
         fail(str(exc))
     paths = res.write(out_dir, mat=mat, format=format_, log_every=log_every)
     console.print(
@@ -304,7 +308,7 @@ def reproduce(
     set_: Annotated[list[str] | None, typer.Option("--set", help="KEY=VALUE applied to every run (tests)")] = None,
 ) -> None:
     """The paper's experiment: Table 3 (table3.json, table3.md) and Figures 2, 5-12 (PNG)."""
-    from blfquad.analysis.reproduce import PAPER_TABLE3, TABLE_AXES
+    from blfquad.analysis.reproduce import console_tables
     from blfquad.analysis.reproduce import reproduce as run_reproduce
 
     out_dir = check_out_dir(out)
@@ -313,17 +317,9 @@ def reproduce(
             doc = run_reproduce(out_dir, set_ or [], progress=lambda s: status.update(s))
     except ConfigError as exc:
         fail(str(exc))
-    tab = Table(title="Table 3: paper (hardware) beside this simulation (MVTE / RMSVTE, m and rad)")
-    tab.add_column("state")
-    meas = doc["measured"]
-    sims = list(meas)
-    for col in ("paper ftaqc", "paper FLS-PID", *(f"sim {c}" for c in sims)):
-        tab.add_column(col, justify="right")
-    for a in TABLE_AXES:
-        cells = [f"{PAPER_TABLE3[c][a]['mvte']:.4f} / {PAPER_TABLE3[c][a]['rmsvte']:.4f}" for c in ("ftaqc", "fls-pid")]
-        cells += [f"{meas[c][a]['mvte']:.4f} / {meas[c][a]['rmsvte']:.4f}" for c in sims]
-        tab.add_row(a, *cells)
-    console.print(tab)
+    console.print("Table 3: the paper (hardware) beside this simulation", highlight=False)
+    for tab in console_tables(doc):
+        console.print(tab)
     console.print(
         "status: "
         + ", ".join(f"{n} {s}" for n, s in doc["status"].items())
@@ -339,17 +335,6 @@ def reproduce(
             markup=False,
             highlight=False,
         )
-    act = doc.get("actuation", {})
-    if act:
-        from blfquad.analysis.reproduce import ACTUATION_ROWS
-
-        acts = Table(title="What the rotors were asked to do (paper preset, from 2 s on; result.json's actuation)")
-        acts.add_column("")
-        for c in act:
-            acts.add_column(c, justify="right")
-        for key, label, fmt in ACTUATION_ROWS:
-            acts.add_row(label, *("-" if act[c].get(key) is None else format(act[c][key], fmt) for c in act))
-        console.print(acts)
     thm = doc.get("theorem1")
     if thm:
         rs = thm["residual_set"]
@@ -584,6 +569,7 @@ def theorem(
     try:
         th.check_controller(controller)
         cfg, gains = resolve(scenario, controller, set_ or [], seed)  # before any file
+        check_flown_tables(set_keys(set_), controller)
         check_log_size(cfg)
     except ConfigError as exc:
         fail(str(exc))

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from blfquad.channels import AXES
-from blfquad.scenarios.loader import ConfigError, build_config
+from blfquad.scenarios.loader import ConfigError, build_config, check_flown_tables, set_keys
 from blfquad.simulation.result import Result, atomic_write
 from blfquad.simulation.runner import rotorpy_backend
 
@@ -65,6 +65,7 @@ def check_inputs(scenario: str, controller: str, sets: list[str] | None = None, 
     runs = backend_sets(scenario, sets, seed)
     for backend in BACKENDS:
         cfg, _ = resolve(scenario, flown if isinstance(flown, str) else None, runs[backend], seed)
+    check_flown_tables(set_keys(sets), flown if isinstance(flown, str) else None)
     _backend().rotorpy_setup(cfg)  # the RotorPy vehicle and wind (ConfigError for what it cannot fly)
 
 

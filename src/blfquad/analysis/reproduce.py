@@ -147,6 +147,51 @@ ACTUATION_ROWS = (  # result.json's actuation figures as reproduce's table shows
 )
 
 
+CONSOLE_LABELS = {  # the actuation rows' labels in an 80-column console (the markdown keeps the long ones)
+    "saturated_samples": "saturated samples",
+    "commands_outside_limits": "outside [0, f_max]",
+    "rotor_tv_rate_n_per_s": "rotor TV rate [N/s]",
+    "u1_std": "U1 std [m/s^2]",
+    "u1_hf_share": "U1 var. > 5 Hz",
+    "control_energy_n2s": "energy [N^2 s]",
+}
+
+
+def console_tables(doc: dict) -> list:
+    """What ``blfquad reproduce`` prints of table3.json's document, each fitting an 80-column terminal without a
+    wrapped or cut cell: Table 3 as two tables (MVTE, RMSVTE), one row per source (the paper's two hardware
+    controllers, then each simulated one, ``ftaqc-lag`` whole) and one column per state, then the actuation
+    table (one column per controller)."""
+    from rich import box
+    from rich.markup import escape
+    from rich.table import Table
+
+    meas = doc["measured"]
+    sources = [(f"paper {c}", PAPER_TABLE3[c]) for c in ("ftaqc", "fls-pid")]
+    sources += [(f"sim {c}", meas[c]) for c in meas]
+    out: list = []
+    for metric, title in (("mvte", "Table 3, MVTE [m, rad]"), ("rmsvte", "Table 3, RMSVTE [m, rad]")):
+        tab = Table(title=escape(title), box=box.SIMPLE_HEAD, pad_edge=False, show_edge=False)
+        tab.add_column("", no_wrap=True)
+        for a in TABLE_AXES:
+            tab.add_column(a, justify="right", no_wrap=True)
+        for label, values in sources:
+            tab.add_row(label, *(f"{values[a][metric]:.4f}" for a in TABLE_AXES))
+        out.append(tab)
+    act = doc.get("actuation") or {}
+    if act:
+        title = "Rotor commands (paper, from 2 s; result.json actuation)"
+        acts = Table(title=escape(title), box=box.SIMPLE_HEAD, pad_edge=False, show_edge=False)
+        acts.add_column("", no_wrap=True)
+        for c in act:
+            acts.add_column(c, justify="right", no_wrap=True)
+        for key, _, fmt in ACTUATION_ROWS:
+            cells = ("-" if act[c].get(key) is None else format(act[c][key], fmt) for c in act)
+            acts.add_row(escape(CONSOLE_LABELS[key]), *cells)
+        out.append(acts)
+    return out
+
+
 def actuation_markdown(act: dict, names: list[str]) -> list[str]:
     """What the rotors were asked to do, per controller (from 2 s on; saturation over the whole flight)."""
     cols = [c for c in names if c in act and act[c]]

@@ -134,14 +134,18 @@ def merge(base: dict, over: dict) -> dict:
     return out
 
 
-def parse_value(text: str) -> Any:
-    """A ``--set`` value in TOML syntax; a bare word that is not TOML is taken as a string."""
+def parse_value(text: str, key: str | None = None) -> Any:
+    """A ``--set`` value in TOML syntax; a bare word that is not TOML is taken as a string. ``key``: the key it is
+    set to, named in the refusal (``--set duration_s=[1,2: not a TOML value ...``)."""
     try:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         if text and all(c.isalnum() or c in "-_." for c in text) and not text[0].isdigit():
             return text
-        raise ConfigError(f"--set value {text!r}: not a TOML value") from None
+        shown = f"--set {key}={text}" if key is not None else f"--set value {text!r}"
+        raise ConfigError(
+            f"{shown}: not a TOML value (a number, true or false, a \"quoted string\", a [list] or a {{table}})"
+        ) from None
 
 
 def apply_overrides(raw: dict, sets: list[str]) -> dict:
@@ -161,8 +165,56 @@ def apply_overrides(raw: dict, sets: list[str]) -> dict:
             if not isinstance(nxt, dict):
                 raise ConfigError(f"--set {key}: {p} is not a table")
             node = nxt
-        node[parts[-1]] = parse_value(value.strip())
+        node[parts[-1]] = parse_value(value.strip(), key)
     return out
+
+
+def set_keys(sets: list[str] | tuple[str, ...] | None) -> frozenset[str]:
+    """The dotted keys that ``--set`` strings set: a key given a table sets each key of it, and a key given a list
+    of tables sets each key of its tables (``disturbance.terms[1].step``). These keys are the user's
+    explicit ones: each is checked for effect whatever its value (:func:`config_from_dict`)."""
+    keys: set[str] = set()
+
+    def leaves(key: str, value: Any) -> None:
+        if isinstance(value, dict):
+            for k, v in value.items():
+                leaves(f"{key}.{k}", v)
+            return
+        keys.add(key)
+        if isinstance(value, list):
+            for i, item in enumerate(value):
+                if isinstance(item, dict):
+                    leaves(f"{key}[{i}]", item)
+
+    for item in sets or ():
+        if "=" not in item:
+            continue  # refused by apply_overrides
+        key, value = item.split("=", 1)
+        leaves(key.strip(), parse_value(value.strip(), key.strip()))
+    return frozenset(keys)
+
+
+def check_flown_tables(keys: frozenset[str] | set[str], flown: str | None, option: str = "--set") -> None:
+    """Refuse an explicit key (``--set``/``--vary``) of a controller table other than the flown one's: it has no
+    effect (``controller.ftaqc.k1`` while pid flies). ``flown`` None: a controller that is not a registered one
+    (a Python object), which has no gains table at all. A file may carry every controller's table (presets do)."""
+    from blfquad.control import registry
+
+    for key in sorted(keys):
+        parts = key.split(".")
+        if parts[0] != "controller" or len(parts) < 2:
+            continue
+        if flown is None:
+            raise ConfigError(
+                f"{option} {key}: has no effect: the controller that flies is your own (not a registered one), "
+                "which has no gains table"
+            )
+        if len(parts) >= 3 and parts[1] in registry.SPECS and parts[1] != flown:
+            mine = parts[2] in registry.get(flown).gains.model_fields
+            raise ConfigError(
+                f"{option} {key}: has no effect: {flown} flies, not {parts[1]} (fly {parts[1]} with --controller "
+                f"{parts[1]}" + (f", or set controller.{flown}.{parts[2]})" if mine else ")")
+            )
 
 
 def _check_finite(value: Any, key: str) -> None:
@@ -229,9 +281,10 @@ def format_validation(exc: ValidationError, prefix: str = "") -> str:
     return f"{key}: {msg}{shown}"
 
 
-def controller_gains(raw_controller: dict, name: str) -> BaseModel:
+def controller_gains(raw_controller: dict, name: str, explicit: frozenset[str] = frozenset()) -> BaseModel:
     """Resolve the gains of controller ``name``: its defaults, then ``[controller.<name>]``, then the flat
-    keys of ``[controller]``."""
+    keys of ``[controller]``. ``explicit``: the dotted keys the user set (:func:`set_keys`); a gain among them
+    without effect is refused whatever its value."""
     from blfquad.control import registry
 
     GAINS = registry.gains_models()
@@ -253,8 +306,10 @@ def controller_gains(raw_controller: dict, name: str) -> BaseModel:
         loc = exc.errors()[0]["loc"]
         prefix = "controller." if loc and str(loc[0]) in flat else f"controller.{name}."
         raise ConfigError(format_validation(exc, prefix)) from None
+    mine = {k.split(".", 2)[2] for k in explicit if k.startswith(f"controller.{name}.") and k.count(".") == 2}
+    mine |= {k.split(".", 1)[1] for k in explicit if k.startswith("controller.") and k.count(".") == 1}
     try:  # a gain that declares when it acts (scenarios/effect.py, paths within the gains table)
-        check_effect(gains)
+        check_effect(gains, frozenset(mine))
     except PydanticCustomError as exc:
         raise ConfigError(f"controller.{name}.{exc.message()}") from None
     return gains
@@ -263,15 +318,44 @@ def controller_gains(raw_controller: dict, name: str) -> BaseModel:
 def scenario_dict(scenario: str, sets: list[str] | None = None) -> dict:
     """The raw table of a scenario (preset or file, ``inherit`` followed) with the ``--set`` overrides applied and
     its ``scenario`` name defaulting to the preset's name or the file's stem. Not validated."""
-    name, raw = load_scenario_dict(scenario)
-    raw = apply_overrides(raw, sets or [])
+    return scenario_and_explicit(scenario, sets)[0]
+
+
+_MISSING = object()
+
+
+def _raw_at(raw: dict, key: str) -> Any:
+    node: Any = raw
+    for part in key.split("."):
+        name, _, index = part.partition("[")
+        if not isinstance(node, dict) or name not in node:
+            return _MISSING
+        node = node[name]
+        if index:
+            i = int(index.rstrip("]"))
+            if not isinstance(node, list) or i >= len(node):
+                return _MISSING
+            node = node[i]
+    return node
+
+
+def scenario_and_explicit(scenario: str, sets: list[str] | None = None) -> tuple[dict, frozenset[str]]:
+    """(:func:`scenario_dict`, the keys the user set explicitly): the ``--set`` keys (:func:`set_keys`), less
+    those that undo a value the scenario file gives (``--set disturbance.step=[0,0,0,0,0,0]`` over
+    step-disturbance's step: how a kind is switched back without writing a file; such a key is checked as a
+    file's key is, so it is accepted at its default)."""
+    name, base = load_scenario_dict(scenario)
+    raw = apply_overrides(base, sets or [])
     raw.setdefault("scenario", name)
-    return raw
+    explicit = {k for k in set_keys(sets) if _raw_at(base, k) in (_MISSING, _raw_at(raw, k))}
+    return raw, frozenset(explicit)
 
 
-def config_from_dict(raw: dict) -> Config:
+def config_from_dict(raw: dict, explicit: frozenset[str] = frozenset()) -> Config:
     """Validate a raw scenario table into a :class:`Config` (``Config.model_validate``, which fills the derived
-    defaults), after checking it for non-finite numbers and unknown keys. Raises ConfigError with a one-line
+    defaults), after checking it for non-finite numbers and unknown keys. ``explicit``: the keys the user set
+    (:func:`set_keys` of the ``--set`` strings), refused without effect whatever their value; a key a file sets
+    is refused only when it differs from its default (scenarios/effect.py). Raises ConfigError with a one-line
     message; ``raw`` is left as it was."""
     _check_finite(raw, "config")
     controller = raw.get("controller", {})
@@ -279,14 +363,14 @@ def config_from_dict(raw: dict) -> Config:
         raise ConfigError("controller: must be a table of gains")
     _check_keys({k: v for k, v in raw.items() if k != "controller"}, Config, "")
     try:
-        return Config.model_validate(raw)
+        return Config.model_validate(raw, context={"varied": explicit} if explicit else None)
     except ValidationError as exc:
         raise ConfigError(format_validation(exc)) from None
 
 
 def build_config(scenario: str, sets: list[str] | None = None, seed: int | None = None) -> Config:
     """Load a preset or file, apply overrides, validate. Raises ConfigError with a one-line message."""
-    raw = scenario_dict(scenario, sets)
+    raw, explicit = scenario_and_explicit(scenario, sets)
     if seed is not None:
         raw["seed"] = seed
-    return config_from_dict(raw)
+    return config_from_dict(raw, explicit)

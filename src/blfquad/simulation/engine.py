@@ -134,14 +134,23 @@ SUMMARY = Layout(
         ("LEVELS", 6, "6 distinct levels transmitted per slot (signed; codes beyond +-HIST_HALF share a bin) [1]"),
         ("ENTROPY", 6, "6 entropies [bits] of the transmitted levels per slot (their empirical distribution)"),
         ("ACT", AC_SIZE, "the actuation accumulators (simulation/actuation.py ACTUATION) [AC_* units]"),
+        ("DIV_CH", 1, "the state X_* whose check ended a diverged flight (-1: a non-finite command, or none) [1]"),
+        ("BLOWUP_K", 1, "first sample where a margin fell below MARGIN_FLOOR (an error beyond twice its barrier), "
+         "or -1 [control samples]"),
+        ("BLOWUP_CH", 1, "its channel (0..5), or -1 [1]"),
+        ("MARGIN_PRE", 1, "R_MIN_MARGIN over the samples before R_BLOWUP_K (inf: no blow-up, see R_MIN_MARGIN) [1]"),
+        ("MARGIN_RAW_PRE", 1, "R_MIN_MARGIN_RAW over the samples before R_BLOWUP_K (inf: no blow-up) [1]"),
     ],
     size="R_SIZE",
 )
 (
     R_STATUS, R_STATUS_K, R_WHY, R_FIRST_VIOL_K, R_VIOL, R_VIOL_CH, R_MIN_MARGIN, R_SAMPLES, R_SAT, R_MAXE, R_SSE,
     R_SAT_K, R_SAT_ROTOR, R_MIN_MARGIN_RAW, R_VIOL_RAW, R_FROM_K, R_MSAMPLES, R_LINK, R_LINK_CH, R_TX, R_LEVELS,
-    R_ENTROPY, R_ACT, R_SIZE
+    R_ENTROPY, R_ACT, R_DIV_CH, R_BLOWUP_K, R_BLOWUP_CH, R_MARGIN_PRE, R_MARGIN_RAW_PRE, R_SIZE
 ) = SUMMARY.offsets()
+# a margin below this (|e| > 2 Phi) marks where a diverging flight's errors blew up: a diverged flight reports its
+# margins up to that sample (the plant's checks end it later, after internal states have run to 1e75)
+MARGIN_FLOOR = -1.0
 SUMMARY.check(globals())
 
 
@@ -271,6 +280,11 @@ def check_constraints(k: int, x: np.ndarray, out: np.ndarray, e: np.ndarray, res
                 if new_minimum_possible(d, phi, res[slot]):
                     margin = d / phi
                     if margin < res[slot]:
+                        if margin < MARGIN_FLOOR and res[R_BLOWUP_K] < 0.0:  # a new minimum: the first below
+                            res[R_BLOWUP_K] = k
+                            res[R_BLOWUP_CH] = i
+                            res[R_MARGIN_PRE] = res[R_MIN_MARGIN]
+                            res[R_MARGIN_RAW_PRE] = res[R_MIN_MARGIN_RAW]
                         res[slot] = margin
                 if not abs(z) < phi:
                     if raw:
@@ -331,18 +345,24 @@ def check_divergence(k: int, x: np.ndarray, box: float, res: np.ndarray) -> bool
     """After the plant has advanced from sample k: a non-finite state, a tilt |phi| or |theta| >= 90 degrees
     or the position outside the box sets the status (at sample k + 1). True means stop."""
     why = WHY_NONE
+    ch = -1
     for j in range(N_STATE):
         if not np.isfinite(x[j]):
             why = WHY_NONFINITE
+            if ch < 0:
+                ch = j
     half_pi = 0.5 * np.pi
     if why == WHY_NONE and (abs(x[X_PHI]) >= half_pi or abs(x[X_THETA]) >= half_pi):
         why = WHY_TILT
+        ch = X_PHI if abs(x[X_PHI]) >= half_pi else X_THETA
     if why == WHY_NONE and (abs(x[X_X]) > box or abs(x[X_Y]) > box or abs(x[X_Z]) > box):
         why = WHY_BOX
+        ch = X_X if abs(x[X_X]) > box else (X_Y if abs(x[X_Y]) > box else X_Z)
     if why != WHY_NONE:
         res[R_STATUS] = STATUS_DIVERGED
         res[R_STATUS_K] = k + 1  # the state at t_{k+1} is the bad one
         res[R_WHY] = why
+        res[R_DIV_CH] = ch
         return True
     return False
 
@@ -424,6 +444,11 @@ def new_summary() -> np.ndarray:
     res[R_MIN_MARGIN_RAW] = np.inf
     res[R_SAT_K] = -1.0
     res[R_SAT_ROTOR] = -1.0
+    res[R_DIV_CH] = -1.0
+    res[R_BLOWUP_K] = -1.0
+    res[R_BLOWUP_CH] = -1.0
+    res[R_MARGIN_PRE] = np.inf
+    res[R_MARGIN_RAW_PRE] = np.inf
     return res
 
 

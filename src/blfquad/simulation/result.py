@@ -187,8 +187,8 @@ def read_trajectory(data: bytes, format: str) -> np.ndarray:
 
 DOC_KEYS = frozenset(
     "version scenario controller seed duration_s plant_dt_s control_dt_s status status_time_s status_detail metrics "
-    "metrics_window constraints quantizer rotor_saturated_samples actuation events samples trajectory wall_time_s "
-    "config".split()
+    "divergence metrics_window constraints quantizer rotor_saturated_samples actuation events samples trajectory "
+    "wall_time_s config".split()
 )  # result.json's own fields; any other is an ``extra`` (a backend's notes)
 
 
@@ -450,6 +450,7 @@ class Result:
             "status": self.status,
             "status_time_s": self.status_time_s,
             "status_detail": self.status_detail,
+            "divergence": sm.divergence(self.summary, self.control_dt_s),
             "metrics": self.metrics,
             "metrics_window": self.metrics_window,
             "constraints": self.constraints,

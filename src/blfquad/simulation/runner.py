@@ -12,7 +12,7 @@ import numpy as np
 from blfquad.control import common as cm
 from blfquad.errors import ConfigError
 from blfquad.plant.native import NativePlant
-from blfquad.scenarios.loader import build_config, controller_gains
+from blfquad.scenarios.loader import build_config, controller_gains, set_keys
 from blfquad.scenarios.schema import Config, effective_dump
 from blfquad.simulation import engine as en
 from blfquad.simulation.build import Packed, pack
@@ -58,7 +58,7 @@ def resolve(
         cfg = build_config(scenario, sets, seed)
     if controller is None:
         return cfg, None
-    gains = controller_gains(cfg.controller, controller)
+    gains = controller_gains(cfg.controller, controller, set_keys(sets))
     preflight(cfg, controller, gains)
     return cfg, gains
 

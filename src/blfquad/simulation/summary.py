@@ -177,6 +177,8 @@ def constraints(summary: np.ndarray, control_dt_s: float) -> dict[str, Any]:
     first = summary[en.R_FIRST_VIOL_K]
     margin = float(summary[en.R_MIN_MARGIN])
     raw = float(summary[en.R_MIN_MARGIN_RAW])
+    if _blew_up(summary):  # a diverged flight: its margins up to the blow-up (divergence() keeps the rest)
+        margin, raw = float(summary[en.R_MARGIN_PRE]), float(summary[en.R_MARGIN_RAW_PRE])
     return {
         "violations": int(summary[en.R_VIOL]),
         "violations_raw": int(summary[en.R_VIOL_RAW]),
@@ -184,6 +186,34 @@ def constraints(summary: np.ndarray, control_dt_s: float) -> dict[str, Any]:
         "min_margin_raw": raw if np.isfinite(raw) else None,
         "first_violation_time_s": None if first < 0 else _time(first, control_dt_s),
         "first_violation_channel": None if first < 0 else AXES[int(summary[en.R_VIOL_CH])],
+    }
+
+
+STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "phi_dot", "theta_dot", "psi_dot")  # X_*
+
+
+def _blew_up(summary: np.ndarray) -> bool:
+    return int(summary[en.R_STATUS]) == en.STATUS_DIVERGED and summary[en.R_BLOWUP_K] >= 0
+
+
+def divergence(summary: np.ndarray, control_dt_s: float) -> dict[str, Any] | None:
+    """How a diverged flight diverged (result.json ``divergence``; None for any other status): when and why the
+    plant's checks ended it and on which state (``rotor commands``: a non-finite command); when and on which
+    channel an error first passed twice its barrier (``blow_up_*``, engine.MARGIN_FLOOR; None when none did),
+    and the least margins of the whole flight, blow-up included (``constraints`` gives them up to the blow-up)."""
+    if int(summary[en.R_STATUS]) != en.STATUS_DIVERGED:
+        return None
+    ch = int(summary[en.R_DIV_CH])
+    blown = _blew_up(summary)
+    flown = [float(summary[en.R_MIN_MARGIN]), float(summary[en.R_MIN_MARGIN_RAW])]
+    return {
+        "time_s": _time(summary[en.R_STATUS_K], control_dt_s),
+        "cause": WHY_NAMES[int(summary[en.R_WHY])],
+        "channel": STATE_NAMES[ch] if ch >= 0 else "rotor commands",
+        "blow_up_time_s": _time(summary[en.R_BLOWUP_K], control_dt_s) if blown else None,
+        "blow_up_channel": AXES[int(summary[en.R_BLOWUP_CH])] if blown else None,
+        "min_margin_flown": flown[0] if np.isfinite(flown[0]) else None,
+        "min_margin_raw_flown": flown[1] if np.isfinite(flown[1]) else None,
     }
 
 
@@ -269,6 +299,16 @@ def summary_from_doc(doc: dict[str, Any]) -> np.ndarray:
     for key, slot in (("min_margin", en.R_MIN_MARGIN), ("min_margin_raw", en.R_MIN_MARGIN_RAW)):
         if c.get(key) is not None:
             s[slot] = c[key]
+    div = doc.get("divergence")
+    if isinstance(div, dict):
+        ch = div.get("channel")
+        s[en.R_DIV_CH] = STATE_NAMES.index(ch) if ch in STATE_NAMES else -1.0
+        if div.get("blow_up_time_s") is not None:
+            s[en.R_BLOWUP_K] = sample(div["blow_up_time_s"])
+            s[en.R_BLOWUP_CH] = AXES.index(div["blow_up_channel"])
+            s[en.R_MARGIN_PRE], s[en.R_MARGIN_RAW_PRE] = s[en.R_MIN_MARGIN], s[en.R_MIN_MARGIN_RAW]
+            for key, slot in (("min_margin_flown", en.R_MIN_MARGIN), ("min_margin_raw_flown", en.R_MIN_MARGIN_RAW)):
+                s[slot] = np.inf if div.get(key) is None else div[key]
     s[en.R_FIRST_VIOL_K] = sample(c.get("first_violation_time_s"))
     if c.get("first_violation_channel") is not None:
         s[en.R_VIOL_CH] = AXES.index(c["first_violation_channel"])

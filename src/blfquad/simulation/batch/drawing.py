@@ -23,10 +23,12 @@ from blfquad.control import registry
 from blfquad.scenarios.effect import INERT_ERROR, conditions, inert_reason, keys_to_recheck
 from blfquad.scenarios.loader import (
     ConfigError,
+    check_flown_tables,
     config_from_dict,
     controller_gains,
     format_validation,
-    scenario_dict,
+    scenario_and_explicit,
+    set_keys,
 )
 from blfquad.scenarios.schema import Config
 from blfquad.simulation.batch.spec import BatchSpec, Target, _fmt_value, allowed_range, resolve_target
@@ -47,10 +49,22 @@ def make_spec(
         raise ConfigError(f"--runs: must be >= 1, got {runs}")
     if seed < 0:
         raise ConfigError(f"--seed: must be >= 0, got {seed}")
-    raw = scenario_dict(scenario, list(sets))
-    spec = BatchSpec(scenario, controller, runs, list(vary), list(sets), seed, raw)
-    RunBuilder.from_spec(spec)  # validates base config, controller and every spec
+    raw, explicit = scenario_and_explicit(scenario, list(sets))
+    spec = BatchSpec(scenario, controller, runs, list(vary), list(sets), seed, raw, sorted(explicit))
+    builder = RunBuilder.from_spec(spec)  # validates base config, controller and every spec
+    if builder.python is not None:
+        check_python_controller(builder)
     return spec
+
+
+def check_python_controller(builder: RunBuilder) -> None:
+    """Fly a Python controller one control sample on the base config, before anything is written: a return it
+    cannot take (the wrong shape, a RotorPy command dict) is the controller's fault, not a draw's, so the batch is
+    refused (ConfigError, as ``blfquad run`` refuses it) rather than written as a batch of invalid runs."""
+    from blfquad.simulation.runner import fly_resolved
+
+    cfg = builder.base_cfg
+    fly_resolved(cfg.model_copy(update={"duration_s": cfg.control_dt_s}), builder.python, None, log=False)
 
 
 class RunBuilder:
@@ -71,7 +85,10 @@ class RunBuilder:
             else:
                 self.python, flown = got, None
         self.controller = flown
-        self.base_gains = None if flown is None else controller_gains(base_cfg.controller, flown)
+        explicit = set_keys(spec.sets)  # every key given: another controller's table has no effect, reset or not
+        check_flown_tables(explicit, flown)  # --set controller.<other>.KEY: no effect (--vary: resolve_target)
+        mine = frozenset(spec.explicit)
+        self.base_gains = None if flown is None else controller_gains(base_cfg.controller, flown, mine)
         self.vary = spec.specs
         keys = [v.key for v in self.vary]
         dup = {k for k in keys if keys.count(k) > 1}
@@ -303,7 +320,7 @@ def _builder(key: str, spec: BatchSpec) -> RunBuilder:
         if key in _BUILDERS:
             return _BUILDERS[key]
     try:
-        base = config_from_dict(spec.raw)
+        base = config_from_dict(spec.raw, frozenset(spec.explicit))
     except ConfigError as exc:
         raise ConfigError(f"scenario {spec.scenario}: {exc}") from None
     if not is_reference(spec.controller):

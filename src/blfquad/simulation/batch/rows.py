@@ -22,7 +22,7 @@ from blfquad.simulation.batch.spec import VarySpec, _fmt_value
 from blfquad.simulation.result import atomic_write
 
 HEAD_COLUMNS = ("run", "seed")
-TAIL_COLUMNS = ("status", "status_time_s", "status_detail", "samples", *sm.METRICS)
+TAIL_COLUMNS = ("status", "status_time_s", "status_detail", "divergence_channel", "samples", *sm.METRICS)
 
 
 def header(vary: Sequence[VarySpec]) -> list[str]:
@@ -60,11 +60,13 @@ def run_rows(
         row = [str(int(indices[k])), str(seeds[k]), *(_fmt_value(v) for v in values[k])]
         err = errors[k]
         if err is not None:
-            rows.append(row + ["invalid", "", err, "0"] + [""] * len(sm.METRICS))
+            rows.append(row + ["invalid", "", err, "", "0"] + [""] * len(sm.METRICS))
             continue
         r, dt = res[k], float(control_dt[k])
         detail = sm.status_detail(r, details[k] if details is not None else None) or ""
-        status = [sm.status(r), _cell(sm.status_time_s(r, dt)), detail, str(sm.samples(r))]
+        div = sm.divergence(r, dt)
+        channel = div["channel"] if div else ""
+        status = [sm.status(r), _cell(sm.status_time_s(r, dt)), detail, channel, str(sm.samples(r))]
         metrics = sm.metric_values(r, int(transmissions[k]), dt)
         rows.append(row + status + [_cell(v) for v in metrics.values()])
     return rows

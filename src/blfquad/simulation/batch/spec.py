@@ -152,7 +152,7 @@ def resolve_target(key: str, controller: str | None) -> Target:
             if parts[1] not in registry.SPECS:
                 raise unknown(parts[1], list(registry.SPECS), "controller.")
             if parts[1] != controller:
-                raise ConfigError(f"--vary {key}: controller {parts[1]!r} is not the one flown ({controller})")
+                raise ConfigError(f"--vary {key}: has no effect: {controller} flies, not {parts[1]}")
             parts = ["controller", parts[2]]
         if len(parts) != 2:
             raise ConfigError(f"--vary {key}: expected controller.GAIN or controller.{controller}.GAIN")
@@ -262,6 +262,7 @@ class BatchSpec:
     sets: list[str] = field(default_factory=list)
     seed: int = 0
     raw: dict = field(default_factory=dict)  # the scenario as loaded, with the sets applied (travels to workers)
+    explicit: list[str] = field(default_factory=list)  # the keys the sets give explicitly (loader.set_keys)
 
     @property
     def specs(self) -> list[VarySpec]:
