@@ -52,7 +52,7 @@ def test_pid_through_the_env_is_blfquad_simulate_bit_for_bit(action):
     # a U action is quantized by the env as a Python controller's U_1..U_4 are; pid quantizes its own channel
     # inputs, so through U actions it flies with the scenario's quantizer off (rotor actions are not quantized)
     sets = ["duration_s=1.5"] + (["quantizer.enabled=false"] if action == "u" else [])
-    env = gymnasium.make(ENV_ID, scenario="paper", sets=sets, action=action)
+    env = gymnasium.make(ENV_ID, scenario="paper", sets=sets, action=action, initial_spread=0.0)  # the fixed start
     states, info = fly_pid(env, sets, action)
     res = blfquad.simulate("paper", "pid", sets=sets)
     logged = res.log[:, en.L_X : en.L_X + 12]  # the state at t_0 .. t_{n-1}; the env also returns t_n
@@ -62,7 +62,7 @@ def test_pid_through_the_env_is_blfquad_simulate_bit_for_bit(action):
 
 def test_mocap_sensing_too_is_bit_for_bit_and_the_seed_is_the_scenarios():
     sets = ["duration_s=0.5"]
-    env = gymnasium.make(ENV_ID, scenario="mocap", sets=sets, action="rotor")
+    env = gymnasium.make(ENV_ID, scenario="mocap", sets=sets, action="rotor", initial_spread=0.0)
     cfg, gains = resolve("mocap", "pid", sets)
 
     def run(seed=None):
@@ -107,7 +107,7 @@ def test_a_constant_action_scores_the_summary_of_simulate_with_that_python_contr
     the sample it diverged at, violations, margins, max and sum-square errors) is the same to the bit. A roll
     acceleration of 400 rad/s^2 tilts past 90 degrees in about 0.09 s: terminated, not truncated."""
     sets = ["duration_s=0.5"]
-    env = QuadrotorEnv("paper", sets=sets, action="u")
+    env = QuadrotorEnv("paper", sets=sets, action="u", initial_spread=0.0)
     env.reset()
     n, terminated, truncated = 0, False, False
     while not (terminated or truncated):
@@ -186,3 +186,119 @@ def test_importing_blfquad_does_not_need_gymnasium():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["ok", "hint", "True"], proc.stdout
+
+
+# ---- issue 24: the options (terminate_on_violation, initial_spread, rgb_array), the spec, the vector env -------
+OPTIONS = [
+    {},
+    {"terminate_on_violation": True},
+    {"initial_spread": 0.0},
+    {"initial_spread": 1.0},
+    {"render_mode": "rgb_array"},
+]
+
+
+@pytest.mark.parametrize("options", OPTIONS, ids=lambda o: ",".join(f"{k}={v}" for k, v in o.items()) or "defaults")
+def test_gymnasium_env_checker_passes_under_each_option(options):
+    from gymnasium.utils.env_checker import check_env
+
+    env = gymnasium.make(ENV_ID, scenario="paper", sets=["duration_s=0.05"], **options)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        check_env(env.unwrapped)
+
+
+def test_the_registered_spec_has_a_step_limit():
+    spec = gymnasium.spec(ENV_ID)
+    assert spec.max_episode_steps == 60_000  # the paper preset's episode: 60 s at 1 kHz
+    env = gymnasium.make(ENV_ID, sets=["duration_s=0.01"], max_episode_steps=3)
+    env.reset(seed=0)
+    done = [env.step(np.array([9.81, 0.0, 0.0, 0.0]))[3] for _ in range(3)]
+    assert done == [False, False, True]  # the TimeLimit wrapper's truncation
+
+
+def test_terminate_on_violation_ends_the_episode_at_the_first_violating_sample():
+    sets = ["duration_s=0.5"]
+    tilt = np.array([9.81, 200.0, 0.0, 0.0])  # rolls out of the roll barrier long before 90 degrees
+    counted = QuadrotorEnv("paper", sets=sets, initial_spread=0.0)
+    counted.reset()
+    first = None
+    for k in range(500):
+        _, _, te, tr, info = counted.step(tilt)
+        if first is None and info["constraint_violation"]:
+            first = k
+        if te or tr:
+            break
+    assert first is not None and info["status"] == "diverged" and k > first  # off: it flies on until it tilts over
+    env = QuadrotorEnv("paper", sets=sets, initial_spread=0.0, terminate_on_violation=True)
+    env.reset()
+    for _ in range(500):
+        _, _, te, tr, info = env.step(tilt)
+        if te or tr:
+            break
+    assert te and not tr and info["current_step"] == first + 1 and info["constraint_violation"] == 1
+    assert info["status"] == "constraint_violated"
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(tilt)
+
+
+def test_reset_draws_the_start_from_the_seed_inside_the_initial_barriers():
+    env = QuadrotorEnv("paper", sets=["duration_s=0.01"])
+    fixed = QuadrotorEnv("paper", sets=["duration_s=0.01"], initial_spread=0.0)
+    x_fixed = fixed.reset(seed=3)[1]["state"]
+    assert np.array_equal(fixed.reset(seed=4)[1]["state"], x_fixed)  # the fixed start: every episode the same
+    a, b, c = (env.reset(seed=s)[1]["state"] for s in (3, 3, 4))
+    assert np.array_equal(a, b) and not np.array_equal(a, c)  # the seed decides, and it changes the start
+    phi0 = env._initial_barriers()
+    for x in (a, c):
+        off = np.abs(x[0:6] - x_fixed[0:6])
+        assert np.all(off > 0.0) and np.all(off <= env.initial_spread * phi0)  # each channel, within 10 % of Phi
+        assert np.array_equal(x[6:], x_fixed[6:])  # at rest, as the fixed start
+    first = QuadrotorEnv("paper", sets=["duration_s=0.01"]).reset()[1]["state"]  # no seed: the scenario's seed
+    assert np.array_equal(first, env.reset(seed=env.cfg.seed)[1]["state"])
+    with pytest.raises(ValueError, match="initial_spread"):
+        QuadrotorEnv(initial_spread=2.0)
+
+
+def test_env_0_of_a_sync_vector_env_is_the_single_env_with_that_seed():
+    """Each environment owns its sensor generator: two mocap envs stepped in turn in one process draw each from
+    its own stream (they shared numba's one generator before: env 0 differed by 2.4e-3)."""
+    from gymnasium.vector import SyncVectorEnv
+
+    kw = {"scenario": "mocap", "sets": ["duration_s=0.2"], "action": "rotor"}
+    vec = SyncVectorEnv([lambda: QuadrotorEnv(**kw) for _ in range(2)])
+    single = QuadrotorEnv(**kw)
+    obs_v, _ = vec.reset(seed=11)
+    obs_s, _ = single.reset(seed=11)
+    assert np.array_equal(obs_v[0], obs_s)
+    hover = np.full(4, 1.2 * 9.81 / 4)
+    for _ in range(150):
+        obs_v, *_ = vec.step(np.stack([hover, hover]))
+        obs_s, *_ = single.step(hover)
+        assert np.array_equal(obs_v[0], obs_s)
+    assert not np.array_equal(obs_v[0], obs_v[1])  # env 1 has its own seed (12)
+
+
+def test_rgb_array_renders_a_frame_and_record_video_takes_it(tmp_path):
+    env = gymnasium.make(ENV_ID, sets=["duration_s=0.02"], render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3 and frame.shape[0] >= 200
+    assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 10  # not a blank canvas
+    env.step(np.array([9.81, 0.0, 0.0, 0.0]))
+    assert not np.array_equal(env.render(), frame)  # the frame follows the episode (its time at least)
+    assert QuadrotorEnv(sets=["duration_s=0.01"]).render() is None  # no render mode: nothing
+    with pytest.raises(ValueError, match="render_mode"):
+        QuadrotorEnv(render_mode="human")
+
+
+def test_record_video_films_an_episode(tmp_path):
+    pytest.importorskip("moviepy")  # RecordVideo's own dependency, not blfquad's
+    from gymnasium.wrappers import RecordVideo
+
+    rec = RecordVideo(gymnasium.make(ENV_ID, sets=["duration_s=0.01"], render_mode="rgb_array"), str(tmp_path))
+    rec.reset(seed=0)
+    for _ in range(10):
+        rec.step(np.array([9.81, 0.0, 0.0, 0.0]))
+    rec.close()
+    assert list(tmp_path.glob("*.mp4"))

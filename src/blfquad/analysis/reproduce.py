@@ -180,7 +180,7 @@ def console_tables(doc: dict) -> list:
         out.append(tab)
     act = doc.get("actuation") or {}
     if act:
-        title = "Rotor commands (paper, from 2 s; result.json actuation)"
+        title = "What the rotors were asked to do (paper, from 2 s; result.json actuation)"
         acts = Table(title=escape(title), box=box.SIMPLE_HEAD, pad_edge=False, show_edge=False)
         acts.add_column("", no_wrap=True)
         for c in act:

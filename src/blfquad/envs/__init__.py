@@ -19,12 +19,18 @@ except ImportError as exc:  # pragma: no cover - exercised without the extra
     raise ImportError(f"blfquad.envs needs gymnasium: pip install 'blfquad[gym]' ({exc})") from exc
 
 ENV_ID = "blfquad/Quadrotor-v0"
+MAX_EPISODE_STEPS = 60_000  # envs/quadrotor.py's: the spec's TimeLimit; the environment also ends at duration_s
 
 
 def register_envs() -> None:
     """Register ``blfquad/Quadrotor-v0`` with gymnasium (once; importing this package does it)."""
     if ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=ENV_ID, entry_point="blfquad.envs.quadrotor:QuadrotorEnv", disable_env_checker=False)
+        gymnasium.register(
+            id=ENV_ID,
+            entry_point="blfquad.envs.quadrotor:QuadrotorEnv",
+            disable_env_checker=False,
+            max_episode_steps=MAX_EPISODE_STEPS,  # the default scenario's episode (paper: 60 s at 1 kHz)
+        )
 
 
 register_envs()

@@ -28,6 +28,7 @@ observation, ``current_step``; at the end ``status`` (ok, diverged, constraint_v
 
 from __future__ import annotations
 
+import ctypes
 import math
 from collections.abc import Callable
 from typing import Any
@@ -78,6 +79,40 @@ def u_box(nominal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return low, high
 
 
+class _NumbaRandomState(ctypes.Structure):
+    """numba's per-thread generator state (``rnd_state_t`` of numba's ``_random.c``): the Mersenne Twister and the
+    cached second normal of its polar method. The sensor (plant/sensing.py) draws from it inside compiled code."""
+
+    _fields_ = [
+        ("index", ctypes.c_int),
+        ("mt", ctypes.c_uint * 624),
+        ("has_gauss", ctypes.c_int),
+        ("gauss", ctypes.c_double),
+        ("is_initialized", ctypes.c_int),
+    ]
+
+
+class _OwnGenerator:
+    """An environment's own copy of numba's generator: swapped in around each sensor call and out after, so that
+    environments in one process (a sync vector env) draw each from its own stream, as each would alone."""
+
+    def __init__(self) -> None:
+        from numba import _helperlib
+
+        self._ptr = _helperlib.rnd_get_np_state_ptr()
+        self._mine = _NumbaRandomState()
+        self._other = _NumbaRandomState()
+        self._size = ctypes.sizeof(_NumbaRandomState)
+
+    def __enter__(self) -> None:
+        ctypes.memmove(ctypes.addressof(self._other), self._ptr, self._size)
+        ctypes.memmove(self._ptr, ctypes.addressof(self._mine), self._size)
+
+    def __exit__(self, *exc: object) -> None:
+        ctypes.memmove(ctypes.addressof(self._mine), self._ptr, self._size)
+        ctypes.memmove(self._ptr, ctypes.addressof(self._other), self._size)
+
+
 class QuadrotorEnv(gymnasium.Env):
     """A blfquad scenario as a gymnasium environment (module docstring; docs/gym.md).
 
@@ -88,11 +123,16 @@ class QuadrotorEnv(gymnasium.Env):
     Actions are not clipped to the action space: the rotor forces they make are clipped to the rotor limits, as
     every blfquad controller's are (``info["saturated"]``). ``reset(seed=s)`` seeds the sensor noise (``mocap``
     sensor; the ideal sensor draws none) with s; the first reset without a seed uses the scenario's ``seed``, a
-    later one draws a seed from the environment's generator. ``reset(options={"initial_state": x0})`` starts
-    from another 12-state. ``summary`` is the episode's blfquad summary (simulation/engine.py ``R_*``).
+    later one draws a seed from the environment's generator. ``initial_spread``: each reset starts the position
+    and the attitude off the scenario's start by a draw, per channel uniform within +-``initial_spread`` of the
+    channel's barrier Phi_{i,1}(0) (inside the constraints), at rest, from the environment's generator (seeded
+    by ``reset(seed=...)``); 0 keeps the scenario's fixed start. ``reset(options={"initial_state": x0})`` starts
+    from a given 12-state. ``terminate_on_violation``: end the episode (``terminated``) at the first sample the
+    monitor counts as violating. ``render_mode="rgb_array"``: :meth:`render` returns a frame (matplotlib, Agg).
+    ``summary`` is the episode's blfquad summary (simulation/engine.py ``R_*``).
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
 
     def __init__(
         self,
@@ -102,11 +142,27 @@ class QuadrotorEnv(gymnasium.Env):
         action: str = "u",
         reward: Reward | None = None,
         render_mode: str | None = None,
+        terminate_on_violation: bool = False,
+        initial_spread: float = 0.1,
     ) -> None:
         if action not in ("u", "rotor"):
             raise ValueError(f"action: 'u' (U_1..U_4 of eq. 2) or 'rotor' (rotor forces), got {action!r}")
-        if render_mode is not None:
-            raise ValueError(f"render_mode: this environment does not render, got {render_mode!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode: None or 'rgb_array' (a matplotlib frame), got {render_mode!r}")
+        if not isinstance(terminate_on_violation, bool):
+            raise ValueError(f"terminate_on_violation: true or false, got {terminate_on_violation!r}")
+        spread = float(initial_spread) if isinstance(initial_spread, int | float) else math.nan
+        if not 0.0 <= spread <= 1.0 or isinstance(initial_spread, bool):
+            raise ValueError(
+                f"initial_spread: in [0, 1] (a fraction of each channel's initial barrier; 0: the scenario's fixed "
+                f"start), got {initial_spread!r}"
+            )
+        self.render_mode = render_mode
+        self.terminate_on_violation = terminate_on_violation
+        self.initial_spread = spread
+        self._view: Any = None
+        self._trail: list[np.ndarray] = []
+        self._rng = _OwnGenerator()
         if reward is not None and not callable(reward):
             raise ValueError("reward: a callable reward(obs, action, info) -> float")
         if overrides:
@@ -146,22 +202,31 @@ class QuadrotorEnv(gymnasium.Env):
 
     # ---- gymnasium API -------------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
-        super().reset(seed=seed)
+        first = seed is None and not self._seeded
+        super().reset(seed=self.cfg.seed if first else seed)  # the first reset: the scenario's seed
         if seed is not None:
             sensor_seed = int(seed) % 2**32
-        elif not self._seeded:
+        elif first:
             sensor_seed = self.cfg.seed
         else:
             sensor_seed = int(self.np_random.integers(2**32))
         self._seeded = True
         self._sp[SP_SEED] = sensor_seed
-        seed_sensor(self._sp)
+        with self._rng:  # seeded inside: this environment's stream from here on
+            seed_sensor(self._sp)
+        self._cs = cm.init_common_state(self._p.cp, cm.S_SIZE)
         x0 = self._p.x0
         if options and options.get("initial_state") is not None:
             x0 = np.asarray(options["initial_state"], dtype=np.float64).reshape(-1)
             if x0.shape != (N_STATE,) or not np.all(np.isfinite(x0)):
                 raise ValueError(f"options['initial_state']: a finite 12-vector, got shape {x0.shape}")
-        self._cs = cm.init_common_state(self._p.cp, cm.S_SIZE)
+        elif self.initial_spread > 0.0:
+            x0 = x0.copy()
+            phi = self._initial_barriers()
+            draw = self.np_random.uniform(-1.0, 1.0, size=6)
+            for i in range(6):  # x, y, z, then phi, theta, psi: the state's first six
+                if np.isfinite(phi[i]):
+                    x0[i] += self.initial_spread * phi[i] * draw[i]
         self._book[:] = 0.0
         self.summary = en.new_summary()
         en.begin_summary(self._p.cp, self.summary)  # the metric window (metrics.from_s), as the loops set it
@@ -170,8 +235,10 @@ class QuadrotorEnv(gymnasium.Env):
         self._done = False
         self._plant.reset(x0, self._p.f0)
         self._observe(0, 0.0)
+        self._trail = [self._plant.x[0:3].copy()]
         info = {"t": 0.0, "current_step": 0, "state": self._plant.x.copy(), "box_m": self._p.box}
         info.update(self._initial_constraints())
+        self._last = info
         return self._obs(), info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
@@ -204,6 +271,7 @@ class QuadrotorEnv(gymnasium.Env):
             plant.advance(k, t, self._f_cmd, None)
             stop = en.check_divergence(k, plant.x, p.box, summary)
         self._k = k = k + 1
+        stop = stop or (self.terminate_on_violation and bool(info["constraint_violation"]))
         terminated = bool(stop)
         truncated = not terminated and k >= self.n_steps
         self._done = terminated or truncated
@@ -221,15 +289,38 @@ class QuadrotorEnv(gymnasium.Env):
         info["state"] = plant.x.copy()
         info["box_m"] = p.box
         obs = self._obs()
+        self._last = info
+        if np.all(np.isfinite(info["state"][0:3])):
+            self._trail.append(info["state"][0:3].copy())
+            del self._trail[: -self.TRAIL]
         return obs, float(self.reward_fn(obs, a, info)), terminated, truncated, info
+
+    TRAIL = 2000  # the positions a frame draws (the last ones)
+
+    def render(self) -> np.ndarray | None:
+        """With ``render_mode="rgb_array"``: the present sample as an RGB frame (uint8, height x width x 3): the
+        top view (x, y) and the side view (x or t, z) of the vehicle's recent path and position, the reference's
+        path and present point, and the barrier tube Phi_{i,1} around the reference (the box its x, y, z errors
+        must stay in). None without a render mode."""
+        if self.render_mode != "rgb_array":
+            return None
+        if self._view is None:
+            from blfquad.envs.render import View
+
+            self._view = View(self._p.rp, self.h, self.n_steps, self._initial_barriers())
+        return self._view.frame(self._k * self.h, np.array(self._trail), self._ref, self._last["phi"])
 
     def close(self) -> None:
         self._plant.close()
+        if self._view is not None:
+            self._view.close()
+            self._view = None
 
     # ---- helpers -------------------------------------------------------------------------------------------
     def _observe(self, k: int, t: float) -> None:
         reference(t, self._p.rp, self._ref)
-        measure(k, t, self.h, self._plant.x, self._meas, self._sp, self._plant.aux)
+        with self._rng:  # the sensor's noise from this environment's own stream
+            measure(k, t, self.h, self._plant.x, self._meas, self._sp, self._plant.aux)
 
     def _obs(self) -> np.ndarray:
         obs = np.concatenate((self._meas, self._ref))
@@ -240,6 +331,16 @@ class QuadrotorEnv(gymnasium.Env):
         z = out[cm.OUT_Z1 : cm.OUT_Z1 + 6].copy()
         phi = out[cm.OUT_PHI1 : cm.OUT_PHI1 + 6].copy()
         return {"z": z, "phi": phi, "margin": (phi - np.abs(z)) / phi, "constraint_values": np.abs(z) - phi}
+
+    def _initial_barriers(self) -> np.ndarray:
+        """Phi_{i,1}(0) of the monitor per channel (x, y, z, phi, theta, psi)."""
+        cp, cs = self._p.cp, self._cs
+        bp = cp[cm.H_BND1 : cm.H_BND1 + BP_SIZE]
+        out = np.empty(6)
+        for i in range(6):
+            phi, _, _ = boundary_eval(0.0, bp, cs[cm.S_BND1 + i * BS_SIZE : cm.S_BND1 + (i + 1) * BS_SIZE].copy())
+            out[i] = cp[cm.H_BSCALE1 + i] * phi
+        return out
 
     def _initial_constraints(self) -> dict:
         """The constraint values at the reset state, from the boundary's value at t = 0 (nothing is stepped)."""
