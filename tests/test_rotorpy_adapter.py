@@ -48,8 +48,12 @@ def _leave_the_backend_unloaded_as_found():
 
 
 def as_controller(*args, **kwargs):
+    """``blfquad.rotorpy.as_controller``, on the qdrone set unless told (its ``vehicle`` has no default: the
+    tests of that are below, calling it directly)."""
     from blfquad.rotorpy import as_controller
 
+    if len(args) < 2 and "quad_params" not in kwargs:
+        kwargs.setdefault("vehicle", "qdrone")
     return as_controller(*args, **kwargs)
 
 
@@ -196,16 +200,19 @@ def test_a_rate_that_was_measured_not_to_fly_is_refused_when_built():
     as_controller("ftaqc", vehicle="hummingbird", rate_hz=100)
     # a custom or modified vehicle: the lowest rate over the measured sets (100 Hz for ftaqc)
     modified = as_controller("ftaqc", sets=["plant.motor_tau_s=0.01"], rate_hz=100)
-    custom = as_controller("ftaqc", vehicle=vehicle_params("hummingbird"), rate_hz=100)
+    custom_params = dict(vehicle_params("hummingbird"), mass=0.55)  # a set's dict as it is is that set (below)
+    custom = as_controller("ftaqc", vehicle=custom_params, rate_hz=100)
     assert modified.stock is None and custom.stock is None
     with pytest.raises(ValueError, match=r"cannot fly any RotorPy set \(this vehicle is custom.* at 50 Hz .* 100 Hz"):
-        as_controller("ftaqc", vehicle=vehicle_params("hummingbird"), rate_hz=50)
+        as_controller("ftaqc", vehicle=custom_params, rate_hz=50)
 
 
 def test_calls_slower_than_the_lowest_rate_that_flies_are_refused_at_the_second_call():
     ctrl = as_controller("ftaqc", rate_hz=1000)
     ctrl.update(0.0, dict(LEVEL), dict(FLAT0))
-    with pytest.raises(ValueError, match="update calls: ftaqc cannot fly .* at 100 Hz"):
+    # 100 Hz is a measured rate (ftaqc falls there on the qdrone): the message says so, not "not measured"
+    msg = r"^update calls: every 10 ms \(100 Hz\), slower than rate_hz 1000: .*ftaqc cannot fly the RotorPy qdrone"
+    with pytest.raises(ValueError, match=msg + r" set at 100 Hz \(measured: it falls\)"):
         ctrl.update(0.01, dict(LEVEL), dict(FLAT0))
 
 
@@ -243,3 +250,57 @@ def test_a_barrier_controller_refuses_a_start_outside_its_initial_barrier():
     flat = dict(FLAT0, x=np.array([2.0, 0.0, 0.0]))  # 2 m off: outside Phi_{1,1}(0) = 1.5 m
     with pytest.raises(ValueError, match=r"ftaqc at its first call: .*x error .* Phi_\{1,1\}\(0\)"):
         ctrl.update(0.0, dict(LEVEL), flat)
+
+
+# ---- issue 24: the vehicle named or recognized, its dict through the rate table, the default rate, messages --
+def test_the_vehicle_must_be_named_and_a_mismatch_with_the_multirotors_dict_is_refused():
+    from blfquad.rotorpy import as_controller as bare
+
+    with pytest.raises(ValueError, match=r"^vehicle: required, the adapter cannot see the Multirotor"):
+        bare("se3")
+    with pytest.raises(ValueError, match=r"^vehicle: 'qdrone', but the Multirotor's quad_params is RotorPy's crazy"):
+        bare("se3", vehicle="qdrone", quad_params=vehicle_params("crazyflie"))
+    modified = dict(vehicle_params("hummingbird"), mass=0.6)
+    with pytest.raises(ValueError, match="not that set"):
+        bare("se3", vehicle="hummingbird", quad_params=modified)
+    assert bare("se3", vehicle="hummingbird", quad_params=vehicle_params("hummingbird")).stock == "hummingbird"
+    alone = bare("se3", quad_params=vehicle_params("crazyflie"))  # the Multirotor's dict is the vehicle
+    assert alone.stock == "crazyflie" and alone.vehicle.mass == pytest.approx(vehicle_params("crazyflie")["mass"])
+    with pytest.raises(ValueError, match=r"^vehicle: a RotorPy set's name"):
+        bare("se3", vehicle="bebop")
+
+
+@pytest.mark.parametrize("name", ["pid", "ftaqc"])
+def test_rotorpys_own_dict_goes_through_the_same_rate_table(name):
+    from rotorpy.vehicles.crazyflie_params import quad_params
+
+    from blfquad.rotorpy import stock_name
+
+    assert stock_name(dict(quad_params)) == "crazyflie"  # RotorPy's own module's dict is the named set
+    with pytest.raises(ValueError, match=f"{name} (cannot fly|flies) the RotorPy crazyflie set"):
+        as_controller(name, vehicle=dict(quad_params), rate_hz=100)  # accepted at 100 Hz before, and fell
+
+
+def test_the_default_rate_is_the_lowest_measured_one_that_flies():
+    from blfquad.rotorpy import MIN_RATE_HZ
+
+    for vehicle, table in MIN_RATE_HZ.items():
+        for name, low in table.items():
+            if low is None:
+                with pytest.raises(ValueError, match="at none of the measured rates"):
+                    as_controller(name, vehicle=vehicle)
+            else:
+                assert as_controller(name, vehicle=vehicle).rate_hz == low, (vehicle, name)
+    assert as_controller("ftaqc", vehicle=vehicle_params("hummingbird")).rate_hz == 100.0  # recognized
+    # a modified set: the highest of the sets' lowest rates (ftaqc flew qdrone from 500 Hz, hummingbird from 100)
+    assert as_controller("ftaqc", vehicle="qdrone", sets=["plant.motor_tau_s=0.01"]).rate_hz == 500.0
+
+
+def test_a_hover_started_half_a_metre_off_at_rest_is_refused_about_the_position():
+    ctrl = as_controller("ftaqc", rate_hz=1000)
+    state = dict(LEVEL, x=np.array([0.5, 0.0, 0.0]))  # inside Phi_{1,1}(0) = 1.5 m, at rest
+    with pytest.raises(ValueError) as info:
+        ctrl.update(0.0, state, dict(FLAT0))
+    msg = str(info.value)
+    assert msg.startswith("ftaqc at its first call: the RotorPy initial state's position: the initial x error +0.5 m")
+    assert "start within 0.441 m of the reference" in msg and "velocity" not in msg.split(":")[1]

@@ -1,6 +1,8 @@
 """blfquad's compiled controllers as RotorPy controllers: :func:`as_controller`.
 
-``as_controller("ftaqc", vehicle="qdrone", rate_hz=500)`` returns an object with RotorPy's controller contract,
+``as_controller("ftaqc", vehicle=quad_params)`` (or ``vehicle="qdrone"``; ``rate_hz`` defaults to the lowest
+measured rate that flies it there, ``ctrl.rate_hz``, to give RotorPy's ``Environment(sim_rate=...)``) returns
+an object with RotorPy's controller contract,
 ``update(t, state, flat_output) -> dict`` (every key of RotorPy's ``tests/test_controllers.py``) and ``reset()``,
 so that a built-in controller (``ftaqc``, ``ftaqc-lag``, ``pid``, ``fls-pid``, ``se3``) flies inside RotorPy's
 own ``Environment(...).run(...)`` next to RotorPy's ``SE3Control`` (docs/rotorpy-adapter.md).
@@ -137,13 +139,32 @@ def require_rate(name: str, rate_hz: float, vehicle: str | None = None, what: st
             f"{what}: {name} flies {it} at none of the measured rates ({rates} Hz: it falls on the hover or the "
             f"circle of scripts/rotorpy_adapter_rates.py); use another controller, {hint}"
         )
-    if rate_hz < low * (1.0 - 1e-9):
-        why = "measured: it falls" if any(abs(rate_hz - r) < 1e-9 * r for r in MEASURED_RATES_HZ) else "not measured"
+    if rate_hz < low * (1.0 - 1e-6):
+        why = "measured: it falls" if any(abs(rate_hz - r) < 1e-6 * r for r in MEASURED_RATES_HZ) else "not measured"
         raise ValueError(
             f"{what}: {name} cannot fly {it} at {rate_hz:g} Hz ({why}); the lowest measured rate that flies it is "
             f"{low:g} Hz (of {rates} Hz, scripts/rotorpy_adapter_rates.py). Use rate_hz >= {low:g} and "
             f"Environment(sim_rate=...) >= it, {hint}"
         )
+
+
+def default_rate(name: str, vehicle: str | None) -> float:
+    """``rate_hz=None``'s rate: the lowest measured rate that flies controller ``name`` on the set ``vehicle``
+    (:data:`MIN_RATE_HZ`); on a custom or modified vehicle the highest of those over the sets that it flies (it
+    flew each of them from there). ValueError where it flies at no measured rate."""
+    low = min_rate(name, vehicle)
+    if vehicle is None:
+        known = [t[name] for t in MIN_RATE_HZ.values() if t.get(name) is not None]
+        low = max(known) if known else (None if name in MIN_RATE_HZ["qdrone"] else 100.0)
+    if low is None:
+        require_rate(name, MEASURED_RATES_HZ[-1], vehicle)  # raises: it flies at no measured rate
+    return float(low or 100.0)
+
+
+def stock_name(params: dict) -> str | None:
+    """The RotorPy parameter set (``qdrone``, ``hummingbird``, ``crazyflie``) that ``params`` is, as it is, or
+    None (a custom or modified set)."""
+    return next((n for n in rb.VEHICLES if _same(params, rb.vehicle_params(n))), None)
 
 
 def reference_vector(flat_output: dict, out: np.ndarray | None = None) -> np.ndarray:
@@ -178,29 +199,39 @@ def _rate_config(rate_hz: float) -> dict:
 
 def as_controller(
     name: str,
-    vehicle: str | dict = "qdrone",
-    rate_hz: float = 100.0,
+    vehicle: str | dict | None = None,
+    rate_hz: float | None = None,
     scenario: str | Config = "paper",
     sets: list[str] | None = None,
     check_rate: bool = True,
+    quad_params: dict | None = None,
 ) -> RotorPyController:
     """Built-in controller ``name`` with RotorPy's controller interface (module docstring).
 
-    ``vehicle``: a RotorPy parameter set by name (``qdrone``, ``hummingbird``, ``crazyflie``;
-    plant/rotorpy_backend.py) or a RotorPy ``quad_params`` dict; the controller's nominal model is its eq.-2
-    equivalent (mass, inertia, moment arm, k, b, rotor limits), then what the scenario's ``[nominal]`` sets
-    explicitly. Use the same parameter set for RotorPy's ``Multirotor``. ``rate_hz``: the controller's
-    sample rate, normally RotorPy's ``sim_rate`` (default 100 Hz, RotorPy's default). ``scenario`` and ``sets``
-    give the gains, barriers, quantizer and limits (``--set`` strings; ``[plant]`` keys adjust a named vehicle
-    as on the RotorPy backend); the scenario's reference, initial state, disturbance, wind and sensor play no
-    part. ``check_rate``: refuse a rate below :data:`MIN_RATE_HZ` (ValueError).
+    ``vehicle`` (required: the adapter cannot see the ``Multirotor`` it flies): a RotorPy parameter set by name
+    (``qdrone``, ``hummingbird``, ``crazyflie``; plant/rotorpy_backend.py) or the ``quad_params`` dict given to
+    RotorPy's ``Multirotor`` (recognized as its set when it is one as it is: the rate table applies); the
+    controller's nominal model is its eq.-2 equivalent (mass, inertia, moment arm, k, b, rotor limits), then
+    what the scenario's ``[nominal]`` sets explicitly. ``quad_params``: the ``Multirotor``'s dict, checked
+    against a named ``vehicle`` (a mismatch is refused), or the vehicle itself when ``vehicle`` is left out.
+    ``rate_hz``: the controller's sample rate, RotorPy's ``sim_rate``; None (the default): the lowest measured
+    rate that flies this controller on this vehicle (:func:`default_rate`; give RotorPy
+    ``Environment(sim_rate=ctrl.rate_hz)``). ``scenario`` and ``sets`` give the gains, barriers, quantizer and
+    limits (``--set`` strings; ``[plant]`` keys adjust a named vehicle as on the RotorPy backend); the scenario's
+    reference, initial state, disturbance, wind and sensor play no part. ``check_rate``: refuse a rate below
+    :data:`MIN_RATE_HZ` (ValueError).
     """
+    registry.get(name)  # ConfigError naming the choices when unknown
+    vehicle = _vehicle(vehicle, quad_params)
+    named = isinstance(vehicle, str)
+    if rate_hz is None:  # the set as it is (a named one that no [plant] set modifies), or None: custom/modified
+        modified = any(str(item).split("=", 1)[0].strip().startswith("plant.") for item in sets or [])
+        stock = stock_name(vehicle) if not named else (None if modified else vehicle)
+        rate_hz = default_rate(name, stock)
     rate_hz = float(rate_hz)
     if not (math.isfinite(rate_hz) and rate_hz > 0.0):
         raise ValueError(f"rate_hz: must be a positive number of Hz, got {rate_hz!r}")
-    registry.get(name)  # ConfigError naming the choices when unknown
     fixed = _rate_config(rate_hz)
-    named = isinstance(vehicle, str)
     if isinstance(scenario, Config):
         if sets:
             raise ValueError("sets: pass overrides with a scenario name, not with a Config object")
@@ -229,10 +260,41 @@ def as_controller(
         cfg = _nominal(cfg, veh)
     else:
         raise ValueError(f"vehicle: a RotorPy parameter set name or quad_params dict, got {type(vehicle).__name__}")
-    stock = vehicle if named and _same(params, rb.vehicle_params(vehicle)) else None
+    stock = (vehicle if _same(params, rb.vehicle_params(vehicle)) else None) if named else stock_name(params)
     if check_rate:
         require_rate(name, rate_hz, stock)
     return RotorPyController(name, cfg, gains, params, veh, rate_hz, check_rate=check_rate, stock=stock)
+
+
+def _vehicle(vehicle: str | dict | None, quad_params: dict | None) -> str | dict:
+    """The vehicle ``as_controller`` was given: a set's name or a ``quad_params`` dict, with ``quad_params`` (the
+    ``Multirotor``'s) checked against a named one. ValueError: none given, or a mismatch."""
+    sets_ = ", ".join(rb.VEHICLES)
+    if quad_params is not None and not isinstance(quad_params, dict):
+        raise ValueError(f"quad_params: the dict given to RotorPy's Multirotor, got {type(quad_params).__name__}")
+    if vehicle is None:
+        if quad_params is None:
+            raise ValueError(
+                f"vehicle: required, the adapter cannot see the Multirotor it flies: a RotorPy set's name ({sets_}) "
+                "or the quad_params dict given to the Multirotor (as_controller(name, vehicle=quad_params))"
+            )
+        return quad_params
+    if isinstance(vehicle, str):
+        if vehicle not in rb.VEHICLES:
+            raise ValueError(f"vehicle: a RotorPy set's name ({sets_}) or a quad_params dict, got {vehicle!r}")
+        if quad_params is not None and not _same(quad_params, rb.vehicle_params(vehicle)):
+            other = stock_name(quad_params)
+            is_ = f"RotorPy's {other} set" if other else "not that set (a custom or modified one)"
+            raise ValueError(
+                f"vehicle: {vehicle!r}, but the Multirotor's quad_params is {is_}: pass vehicle=quad_params "
+                "(the controller's model and rate table follow the vehicle flown)"
+            )
+        return vehicle
+    if isinstance(vehicle, dict):
+        if quad_params is not None and not _same(vehicle, quad_params):
+            raise ValueError("vehicle: a quad_params dict other than quad_params=: give the Multirotor's dict once")
+        return vehicle
+    raise ValueError(f"vehicle: a RotorPy parameter set name or quad_params dict, got {type(vehicle).__name__}")
 
 
 def _same(a: Any, b: Any) -> bool:
@@ -340,14 +402,22 @@ class RotorPyController:
         try:
             self._spec.preflight(self.cfg, self.gains, start)
         except ValueError as exc:
-            msg = str(exc).replace("initial.", "the RotorPy initial state's ", 1)
+            msg = str(exc).replace("initial.", "the RotorPy initial state's ")
             raise ValueError(f"{self.name} at its first call: {msg}") from None
 
     def _slow_calls(self, dt_call: float, n: int) -> None:
         """Calls slower than the control period: refuse below the lowest rate that flies, else warn once."""
         call_rate = 1.0 / dt_call
         if self.check_rate:
-            require_rate(self.name, call_rate * (1.0 + 1e-6), self.stock, what="update calls")
+            try:
+                require_rate(self.name, call_rate, self.stock, what="update calls")
+            except ValueError as exc:
+                raise ValueError(
+                    f"update calls: every {dt_call * 1e3:.4g} ms ({call_rate:.4g} Hz), slower than rate_hz "
+                    f"{self.rate_hz:g}: the controller then steps only as often as it is called, and "
+                    + str(exc).removeprefix("update calls: ")
+                    + f". Make Environment(sim_rate=...) {self.rate_hz:g}"
+                ) from None
         if not self._warned:
             self._warned = True
             warnings.warn(
@@ -387,7 +457,9 @@ __all__ = [
     "RETURN_KEYS",
     "RotorPyController",
     "as_controller",
+    "default_rate",
     "min_rate",
     "reference_vector",
     "require_rate",
+    "stock_name",
 ]

@@ -369,6 +369,15 @@ def check_start(start: Start, k1: Sequence[float], phi2_factor: np.ndarray, rate
         z2 = x0[iv] - alpha0
         key = "initial.euler_rates" if axis == "psi" else "initial.velocity"
         if not abs(z2) < phi2:
+            gain = abs(k1[i] - phi1d / phi1)  # moving at the reference's rate: |z2| = gain |e1|
+            if gain * abs(e1) >= phi2:  # the position is the cause: no start at the reference's rate passes
+                pos = "initial.euler" if axis == "psi" else "initial.position"
+                raise ConfigError(
+                    f"{pos}: the initial {axis} error {e1:+.4g} {unit} is inside Phi_{{{i + 1},1}}(0) = {phi1:.4g} "
+                    f"{unit} but asks for the rate alpha_{{{i + 1}}}(0) = {alpha0:+.4g} {unit}/s (eq. 19), and a "
+                    f"start at the reference's rate is then outside Phi_{{{i + 1},2}}(0) = {phi2:.4g} {unit}/s: start "
+                    f"within {phi2 / gain:.3g} {unit} of the reference (ftaqc; eq. 29 is undefined outside)"
+                )
             raise ConfigError(
                 f"{key}: the initial {axis} rate error z_{{{i + 1},2}}(0) = {z2:+.4g} {unit}/s must be inside "
                 f"Phi_{{{i + 1},2}}(0) = {phi2:.4g} {unit}/s (ftaqc; eq. 29 is undefined outside)"
