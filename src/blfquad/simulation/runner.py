@@ -142,7 +142,7 @@ def simulate(
 
 def with_reference(scenario: str | Config, function: Any, sets: list[str] | None, seed: int | None) -> Config:
     """The scenario (a name or file, with ``sets``) flying the Python reference ``function`` (ConfigError)."""
-    from blfquad.scenarios.loader import config_from_dict, scenario_dict
+    from blfquad.scenarios.loader import config_from_dict, scenario_and_explicit
 
     if isinstance(scenario, Config):
         raise ConfigError(
@@ -150,12 +150,12 @@ def with_reference(scenario: str | Config, function: Any, sets: list[str] | None
         )
     if not callable(function):
         raise ConfigError(f"reference: a function t -> 12 values, got {type(function).__name__}")
-    raw = scenario_dict(scenario, sets)
+    raw, explicit = scenario_and_explicit(scenario, sets)
     if seed is not None:
         raw["seed"] = seed
     table = raw.get("reference") if isinstance(raw.get("reference"), dict) else {}
     raw["reference"] = {**table, "kind": "callable", "function": function}
-    return config_from_dict(raw)
+    return config_from_dict(raw, explicit)
 
 
 def fly_resolved(cfg: Config, controller: str | PythonController, gains: Any, log: bool = True) -> Result:
