@@ -20,7 +20,7 @@ from blfquad.simulation import batch as bt
 SCEN = "paper"
 SETS = ["duration_s=0.4", "initial.position=[0.0, 1.5, 2.0]"]
 VARY = ["plant.mass=uniform:1.0:1.4", "disturbance.scale=normal:1.0:0.1", "initial.position[2]=uniform:1.8:2.2"]
-TIMING = ("wall_time_s", "drone_steps_per_s", "execution")
+TIMING = ("wall_time_s", "compile_s", "drone_steps_per_s", "wall_drone_steps_per_s", "execution")
 
 
 def spec(runs: int = 24, vary: list[str] | None = None, controller: str = "pid", **kw) -> bt.BatchSpec:
@@ -181,7 +181,9 @@ def test_summary_statistics_are_numpys_on_runs_csv(reference) -> None:
     assert doc["success_rate"] == ok / 24
     steps = sum(int(r["samples"]) for r in got)
     assert doc["drone_steps"] == steps
-    assert doc["drone_steps_per_s"] == pytest.approx(steps / doc["wall_time_s"])
+    assert doc["drone_steps_per_s"] == pytest.approx(steps / (doc["wall_time_s"] - doc["compile_s"]))
+    assert doc["wall_drone_steps_per_s"] == pytest.approx(steps / doc["wall_time_s"])
+    assert doc["compile_s"] == doc["execution"]["compile_s"] and 0.0 <= doc["compile_s"] < doc["wall_time_s"]
     for name in bt.METRICS:
         v = np.array([float(r[name]) for r in got if r[name] != ""])
         st = doc["metrics"][name]

@@ -447,9 +447,12 @@ def print_batch_summary(title: str, summary: dict, out_dir: Path) -> None:
     console.print(tab)
     counts = ", ".join(f"{k} {v}" for k, v in summary["status_counts"].items() if v)
     rate = summary["drone_steps_per_s"]
+    compiling = summary.get("compile_s") or 0.0
     console.print(
         f"success rate {summary['success_rate']:.3f} ({counts}); {summary['drone_steps']:,} drone-steps in "
-        f"{summary['wall_time_s']:.2f} s = {rate:,.0f} steps/s"
+        f"{summary['wall_time_s'] - compiling:.2f} s of flights"
+        + (f" (+ {compiling:.2f} s compiling or loading the kernel)" if compiling else "")
+        + (f" = {rate:,.0f} steps/s" if rate else "")
     )
     for f in summary["files"]:
         console.print(f"wrote {out_dir / f}")

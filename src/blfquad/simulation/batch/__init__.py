@@ -288,7 +288,11 @@ def _final_summary(
         "status": "complete" if complete else "interrupted",
         **doc,
         "wall_time_s": wall,
-        "drone_steps_per_s": doc["drone_steps"] / wall if wall > 0 else None,
+        # the kernel's compile (or cache load), once before the first chunk, is inside wall_time_s: the rate of the
+        # flights alone leaves it out, and the whole command's rate keeps it
+        "compile_s": state.compile_s,
+        "drone_steps_per_s": doc["drone_steps"] / (wall - state.compile_s) if wall > state.compile_s else None,
+        "wall_drone_steps_per_s": doc["drone_steps"] / wall if wall > 0 else None,
         "execution": {
             "scheduler": None if opts.scheduler is None else _scheduler_name(opts.scheduler),
             "workers": opts.workers or (None if opts.scheduler is not None else numba.config.NUMBA_NUM_THREADS),
