@@ -18,6 +18,7 @@ from scipy.stats import chi2
 import blfquad
 from blfquad.plant import estimation as es
 from blfquad.plant import sensing as sn
+from blfquad.plant.attitude import rotation_zyx
 from blfquad.plant.params import P_SENS
 from blfquad.scenarios.loader import ConfigError, build_config
 from blfquad.simulation import build
@@ -187,9 +188,9 @@ def monte_carlo(runs: int, q_scale: float = 1.0, steps: int = 800, every: int = 
         m = 0
         for k in range(1, steps + 1):
             t = k * h
-            rot = np.zeros(9)
-            es.rotation(0.1 * np.sin(t), 0.1 * np.cos(2 * t), 0.5 * t, rot, 0)
-            r = rot.reshape(3, 3)
+            r = np.zeros((3, 3))
+            rotation_zyx(0.1 * np.sin(t), 0.1 * np.cos(2 * t), 0.5 * t, r)
+            rot = r.ravel()
             f_true = np.array([0.3 * np.sin(3 * t), -0.2, g])  # specific force, body frame
             acc = r @ f_true - np.array([0.0, 0.0, g])
             truth[0:3] += h * truth[3:6] + 0.5 * h * h * acc

@@ -59,8 +59,6 @@ def fly_c(
         if en.finish_sample(k, plant, run, scratch, res, row):
             break
     en.end_summary(cp, book, res)
-    if res[en.R_STATUS] == en.STATUS_OK and res[en.R_VIOL] > 0.0:
-        res[en.R_STATUS] = en.STATUS_VIOLATED
 
 
 @njit(cache=True, error_model="numpy")

@@ -280,9 +280,7 @@ class QuadrotorEnv(gymnasium.Env):
         if not terminated:
             self._observe(k, k * h)
         if self._done:
-            en.end_summary(p.cp, self._book, summary)  # the link's figures, as the loops end a flight
-            if summary[en.R_STATUS] == en.STATUS_OK and summary[en.R_VIOL] > 0:
-                summary[en.R_STATUS] = en.STATUS_VIOLATED
+            en.end_summary(p.cp, self._book, summary)  # the link's figures and the status, as the loops end a flight
             info["status"] = ("ok", "diverged", "constraint_violated")[int(summary[en.R_STATUS])]
             info["status_why"] = _WHY[int(summary[en.R_WHY])]
             plant.close()

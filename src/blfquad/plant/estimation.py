@@ -140,24 +140,6 @@ def butterworth2(cutoff_hz: float, h: float) -> tuple[float, float, float, float
 
 # ---- the filter's two steps, on flat arrays (tests/test_estimation.py runs them against filterpy) --------------
 @hot(inline="always")
-def rotation(phi: float, theta: float, psi: float, r: np.ndarray, o: int) -> None:
-    """The body-to-world rotation R = Rz(psi) Ry(theta) Rx(phi) (eq. 1's thrust direction is its third column),
-    row-major into r[o : o + 9]."""
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
-    r[o + 0] = cp * ct
-    r[o + 1] = cp * st * sf - sp * cf
-    r[o + 2] = cp * st * cf + sp * sf
-    r[o + 3] = sp * ct
-    r[o + 4] = sp * st * sf + cp * cf
-    r[o + 5] = sp * st * cf - cp * sf
-    r[o + 6] = -st
-    r[o + 7] = ct * sf
-    r[o + 8] = ct * cf
-
-
-@hot(inline="always")
 def trig(phi: float, theta: float, psi: float, c: np.ndarray, o: int) -> None:
     """cos phi, sin phi, cos theta, sin theta, cos psi, sin psi into c[o : o + 6] (six scalar calls, shared by
     the rotation and the rate conversions of a sample)."""
@@ -171,7 +153,8 @@ def trig(phi: float, theta: float, psi: float, c: np.ndarray, o: int) -> None:
 
 @hot(inline="always")
 def rotation_of(c: np.ndarray, co: int, r: np.ndarray, o: int) -> None:
-    """:func:`rotation` from the attitude's :func:`trig` c[co:]."""
+    """The body-to-world rotation R = Rz(psi) Ry(theta) Rx(phi) (plant/attitude.py ``rotation_zyx``; eq. 1's thrust
+    direction is its third column), row-major into r[o : o + 9], from the attitude's :func:`trig` c[co:]."""
     cf, sf, ct, st, cp, sp = c[co], c[co + 1], c[co + 2], c[co + 3], c[co + 4], c[co + 5]
     r[o + 0] = cp * ct
     r[o + 1] = cp * st * sf - sp * cf

@@ -428,7 +428,9 @@ def begin_summary(cp: np.ndarray, res: np.ndarray) -> None:
 @hot()
 def end_summary(cp: np.ndarray, book: np.ndarray, res: np.ndarray) -> None:
     """After the flight: the link figures from the engine's bookkeeping (``BK_TX``, ``BK_HIST``, :func:`book_link`):
-    transmissions, distinct levels and the entropy of the transmitted levels, per quantizer slot."""
+    transmissions, distinct levels and the entropy of the transmitted levels, per quantizer slot; and a flight that
+    ended ``ok`` with violating samples is ``constraint_violated`` (every loop ends a flight here: the engine, the
+    Python loop, the gym environment, the C step's loop)."""
     res[R_LINK] = 1.0 if cp[H_QON] != 0.0 else 0.0
     # without the quantizer the vehicle is sent the four commands U_1..U_4 as floats, whatever the placement
     res[R_LINK_CH] = 4.0 if (cp[H_QPLACE] == 1.0 or cp[H_QON] == 0.0) else 6.0
@@ -447,6 +449,8 @@ def end_summary(cp: np.ndarray, book: np.ndarray, res: np.ndarray) -> None:
                     h -= p * np.log2(p)
         res[R_LEVELS + i] = levels
         res[R_ENTROPY + i] = max(h, 0.0)
+    if res[R_STATUS] == STATUS_OK and res[R_VIOL] > 0.0:
+        res[R_STATUS] = STATUS_VIOLATED
 
 
 def new_summary() -> np.ndarray:
@@ -495,8 +499,6 @@ def _fly(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np.ndarray
         if finish_sample(k, plant, run, scratch, res, row):
             break
     end_summary(cp, book, res)
-    if res[R_STATUS] == STATUS_OK and res[R_VIOL] > 0.0:
-        res[R_STATUS] = STATUS_VIOLATED
 
 
 def _closed_loop(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np.ndarray) -> None:

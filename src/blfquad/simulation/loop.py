@@ -203,6 +203,4 @@ def fly(plant: Plant, law: ControlLaw, p: Packed, log: bool) -> tuple[np.ndarray
         plant.close()
     wall = time.perf_counter() - t0
     en.end_summary(p.cp, book, summary)
-    if summary[en.R_STATUS] == en.STATUS_OK and summary[en.R_VIOL] > 0:
-        summary[en.R_STATUS] = en.STATUS_VIOLATED
     return summary, logarr, wall, failure
