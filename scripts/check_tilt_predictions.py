@@ -7,7 +7,6 @@ Usage: python scripts/check_tilt_predictions.py [--runs 500]
 from __future__ import annotations
 
 import argparse
-import csv
 import shutil
 import sys
 import tempfile
@@ -19,20 +18,14 @@ sys.path.insert(0, str(ROOT / "scripts"))
 
 
 def monte_carlo(controller: str, runs: int) -> dict:
-    from actuation_targets import MC_VARY
-
-    from blfquad.simulation.batch import make_spec, run_batch
+    """scripts/actuation_targets.py's Monte Carlo (the same draws) on the fresh batch seed 2027."""
+    from actuation_targets import monte_carlo as targets_monte_carlo
 
     where = Path(tempfile.mkdtemp())
     try:
-        spec = make_spec("mocap", controller, runs, vary=MC_VARY, sets=["duration_s=20"], seed=2027)
-        run_batch(spec, where, figure=False)
-        with (where / "runs.csv").open(newline="") as fh:
-            rows = list(csv.DictReader(fh))
+        return targets_monte_carlo(controller, runs, [], where, 2027)
     finally:
         shutil.rmtree(where, ignore_errors=True)
-    ok = sum(r["status"] == "ok" and r["violations"] == "0" and r["violations_raw"] == "0" for r in rows)
-    return {"runs": len(rows), "ok": ok, "diverged": sum(r["status"] == "diverged" for r in rows)}
 
 
 def status(scenario: str, sets: list[str]) -> tuple[str, bool]:
