@@ -193,6 +193,7 @@ def run(
     """Fly one scenario; write DIR/result.json and DIR/trajectory.parquet (or --format); print a summary."""
     from blfquad.simulation.result import FORMATS
     from blfquad.simulation.runner import check_log_size, resolve, simulate
+    from blfquad.simulation.streaming import fly_streamed, streamable
     from blfquad.simulation.user_controllers import load_controller
 
     t_start = time.perf_counter()
@@ -206,21 +207,31 @@ def run(
     check_out_path(out_path)
     try:
         ctrl = load_controller(controller)  # a registered name, or FILE.py:Name / module:Name
-        cfg, _ = resolve(scenario, ctrl if isinstance(ctrl, str) else None, set_ or [], seed)  # before any file
+        cfg, gains = resolve(scenario, ctrl if isinstance(ctrl, str) else None, set_ or [], seed)  # before any file
         check_flown_tables(set_keys(set_), ctrl if isinstance(ctrl, str) else None)
-        check_log_size(cfg)
+        streamed = streamable(cfg, ctrl, format_, mat)  # the log streams to the file: bounded memory
+        if not streamed:
+            check_log_size(cfg)
     except ConfigError as exc:
         fail(str(exc))
     created = not out_path.exists()
     out_dir = check_out_dir(out_path)
-    try:
+    if streamed:
         with console.status(f"flying {scenario} with {controller} ..."):
-            res = simulate(scenario, ctrl, sets=set_ or [], seed=seed)
-    except ConfigError as exc:  # refused in flight (a Python controller's wrong return): nothing is written
-        if created:
-            remove_if_empty(out_dir)
-        fail(str(exc))
-    paths = res.write(out_dir, mat=mat, format=format_, log_every=log_every)
+            res, stream = fly_streamed(cfg, ctrl, gains, out_dir, log_every)
+        try:
+            paths = res.write(out_dir, format=format_, streamed=stream)
+        finally:
+            stream.discard()
+    else:
+        try:
+            with console.status(f"flying {scenario} with {controller} ..."):
+                res = simulate(scenario, ctrl, sets=set_ or [], seed=seed)
+        except ConfigError as exc:  # refused in flight (a Python controller's wrong return): nothing is written
+            if created:
+                remove_if_empty(out_dir)
+            fail(str(exc))
+        paths = res.write(out_dir, mat=mat, format=format_, log_every=log_every)
     console.print(
         metrics_table(f"{res.scenario} / {res.controller} (MVTE, RMSVTE as in Table 3)", {res.controller: res.metrics})
     )

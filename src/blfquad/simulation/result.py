@@ -479,9 +479,13 @@ class Result:
         """The trajectory as CSV (one header row ``name [unit]``, every value as Python's repr: exact)."""
         return trajectory_bytes(self.log[: self.samples], "csv")
 
-    def write(self, out_dir: str | Path, mat: bool = False, format: str = "parquet", log_every: int = 1) -> list[Path]:
+    def write(
+        self, out_dir: str | Path, mat: bool = False, format: str = "parquet", log_every: int = 1, streamed: Any = None
+    ) -> list[Path]:
         """Write result.json and the trajectory (``trajectory.parquet``, ``.csv`` or ``.npz``; and trajectory.mat
-        with ``mat=True``) into out_dir as one unit; returns their paths, result.json first.
+        with ``mat=True``) into out_dir as one unit; returns their paths, result.json first. ``streamed``: the
+        trajectory already written while flying (simulation/streaming.py ``Streamed``, a file in a temporary
+        folder of out_dir with its ``trajectory`` block), moved into place instead of encoding ``log``.
 
         ``log_every=N`` keeps every N-th row of the log, the first one included (the metrics in result.json are
         the engine's, over every sample). Every file is written and fsynced in a temporary folder
@@ -502,13 +506,18 @@ class Result:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         _remove_abandoned_temp_folders(out)
-        logged = self.log.shape[0] > 0
+        if streamed is not None and (mat or format != streamed.info["format"] or log_every != 1):
+            raise ValueError("streamed: a streamed trajectory is written as it was streamed (no mat, no log_every)")
+        logged = self.log.shape[0] > 0 or streamed is not None
         names = ([TRAJECTORY_FILES[format]] if logged else []) + ([MAT_FILE] if mat and logged else [])
         with _SignalGuard() as guard:
             tmp = Path(tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{os.getpid()}-", dir=out))
             try:
                 info = None
-                if logged:
+                if streamed is not None:
+                    os.replace(streamed.path, tmp / names[0])
+                    info = dict(streamed.info)
+                elif logged:
                     rows = self.log[: self.samples : int(log_every)]
                     data = trajectory_bytes(rows, format)
                     _write_synced(tmp / names[0], data)
