@@ -19,10 +19,12 @@ one flight run in one thread (numba's random generator, which the sensor draws f
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
 import shutil
+import sys
 import tempfile
 import threading
 import time
@@ -190,6 +192,18 @@ class _ParquetSink:
         return self.file.sha.hexdigest()
 
 
+WRITER_NICE = 10  # the writer thread's niceness (Linux): it encodes on a free core, else while the engine waits
+
+
+def _yield_to_the_engine() -> None:
+    """Lower the priority of the calling (writer) thread on Linux, where a thread has its own niceness: on a
+    busy machine the engine's thread keeps its core and the encoding takes what is left (benchmarks/
+    bench_logged.py); elsewhere nothing (setpriority would apply to the whole process)."""
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError):
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), WRITER_NICE)
+
+
 def streamable(cfg: Config, controller: object, format: str, mat: bool) -> bool:
     """Whether ``blfquad run`` streams this flight (:func:`fly_streamed`): a registered controller on the native
     plant, written as Parquet without trajectory.mat (which needs the whole log)."""
@@ -229,7 +243,7 @@ def fly_streamed(
         pending: list[Future | None] = [None, None]
         wall = 0.0
         name = en.CONTROLLER_NAMES[p.cid]
-        with ThreadPoolExecutor(1, thread_name_prefix="blfquad-parquet") as pool:
+        with ThreadPoolExecutor(1, thread_name_prefix="blfquad-parquet", initializer=_yield_to_the_engine) as pool:
             for i, k0 in enumerate(range(0, p.n_ctrl, chunk)):
                 b = i % len(buffers)
                 if pending[b] is not None:

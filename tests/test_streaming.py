@@ -1,0 +1,90 @@
+"""The logged flight streamed to Parquet in spans (simulation/streaming.py, ``blfquad run``'s way): the same
+flight as the in-memory one, bit for bit, in bounded memory."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+from typer.testing import CliRunner
+
+import blfquad
+from blfquad.cli import app
+from blfquad.simulation.result import Result, log_columns
+from blfquad.simulation.runner import resolve
+from blfquad.simulation.streaming import fly_streamed, streamable
+
+DEAD_ROTOR = ["plant.rotor_fault_index=1", "plant.rotor_fault_time_s=1.0", "plant.rotor_fault_effectiveness=0.0"]
+
+
+def _streamed(tmp_path, controller, sets, log_every=1, chunk=700, overlap=True):
+    cfg, gains = resolve("paper", controller, sets, None)
+    res, stream = fly_streamed(cfg, controller, gains, tmp_path, log_every=log_every, chunk=chunk, overlap=overlap)
+    try:
+        res.write(tmp_path, streamed=stream)
+    finally:
+        stream.discard()
+    return res, Result.load(tmp_path)
+
+
+def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    return a.shape == b.shape and np.array_equal(a.view(np.int64), np.ascontiguousarray(b).view(np.int64))
+
+
+@pytest.mark.parametrize(
+    ("controller", "sets", "log_every", "overlap"),
+    [
+        ("ftaqc", ["duration_s=2.5"], 1, True),  # spans of 700: the last one short
+        ("ftaqc", ["duration_s=2.5", 'sensor.kind="mocap"'], 3, False),  # the sensor's noise across spans
+        ("pid", ["duration_s=3", *DEAD_ROTOR], 1, True),  # a flight that diverges in its second span
+    ],
+)
+def test_a_streamed_flight_is_the_in_memory_flight_bit_for_bit(tmp_path, controller, sets, log_every, overlap):
+    ref = blfquad.simulate("paper", controller, sets=sets)
+    res, back = _streamed(tmp_path, controller, sets, log_every=log_every, overlap=overlap)
+    assert [v.hex() for v in res.summary] == [v.hex() for v in ref.summary]
+    assert res.status == ref.status and res.samples == ref.samples
+    assert _same_bits(back.log, ref.log[: ref.samples : log_every])
+    doc = json.loads((tmp_path / "result.json").read_text())
+    data = (tmp_path / "trajectory.parquet").read_bytes()
+    assert doc["trajectory"] == {"file": "trajectory.parquet", "format": "parquet", "rows": back.log.shape[0],
+                                 "log_every": log_every, "sha256": hashlib.sha256(data).hexdigest()}  # fmt: skip
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["result.json", "trajectory.parquet"]  # no temp folder
+
+
+def test_a_streamed_file_has_the_in_memory_files_schema_and_options(tmp_path):
+    ref = blfquad.simulate("paper", "pid", sets=["duration_s=1.5"])
+    ref.write(tmp_path / "memory")
+    _streamed(tmp_path / "stream", "pid", ["duration_s=1.5"], chunk=400)
+    a, b = (pq.ParquetFile(tmp_path / w / "trajectory.parquet") for w in ("memory", "stream"))
+    assert a.schema_arrow == b.schema_arrow and a.schema_arrow.metadata == b.schema_arrow.metadata
+    assert [f.name for f in b.schema_arrow] == [n for n, _ in log_columns()]
+    assert b.metadata.num_row_groups == 4 and a.metadata.num_row_groups == 1  # a row group a span
+    col = b.metadata.row_group(0).column(1)
+    assert col.compression == "ZSTD" and "BYTE_STREAM_SPLIT" in col.encodings
+
+
+def test_blfquad_run_streams_parquet_and_keeps_the_in_memory_way_for_the_others(tmp_path):
+    cfg, _ = resolve("paper", "pid", ["duration_s=1"], None)
+    assert streamable(cfg, "pid", "parquet", mat=False)
+    assert not streamable(cfg, "pid", "parquet", mat=True) and not streamable(cfg, "pid", "csv", mat=False)
+    assert not streamable(cfg, object(), "parquet", mat=False)  # a Python controller
+    runner = CliRunner()
+    out = tmp_path / "run"
+    got = runner.invoke(app, ["run", "paper", "-c", "pid", "--set", "duration_s=1.2", "--log-every", "5", "--out",
+                              str(out)])  # fmt: skip
+    assert got.exit_code == 0, got.output
+    ref = blfquad.simulate("paper", "pid", sets=["duration_s=1.2"])
+    back = Result.load(out)
+    assert _same_bits(back.log, ref.log[::5]) and back.log_every == 5
+    assert back.metrics == ref.metrics and back.status == ref.status and back.samples == ref.samples
+    assert sorted(p.name for p in out.iterdir()) == ["result.json", "trajectory.parquet"]
+
+
+def test_the_span_engine_refuses_a_chunk_below_one(tmp_path):
+    cfg, gains = resolve("paper", "pid", ["duration_s=0.1"], None)
+    with pytest.raises(ValueError, match="chunk"):
+        fly_streamed(cfg, "pid", gains, tmp_path, chunk=0)
