@@ -209,9 +209,8 @@ def run(
         ctrl = load_controller(controller)  # a registered name, or FILE.py:Name / module:Name
         cfg, gains = resolve(scenario, ctrl if isinstance(ctrl, str) else None, set_ or [], seed)  # before any file
         check_flown_tables(set_keys(set_), ctrl if isinstance(ctrl, str) else None)
+        check_log_size(cfg)
         streamed = streamable(cfg, ctrl, format_, mat)  # the log streams to the file: bounded memory
-        if not streamed:
-            check_log_size(cfg)
     except ConfigError as exc:
         fail(str(exc))
     created = not out_path.exists()
