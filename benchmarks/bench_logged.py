@@ -8,8 +8,9 @@ shared):
 - ``nolog``: the engine alone, ``simulate(..., log=False)``: the bound of any logged rate;
 - ``memory``: the in-memory log (``simulate`` then ``Result.write``: one row per sample in memory, the file
   encoded at the end): what ``blfquad run`` did before it streamed;
-- ``stream-seq``: streamed in spans (simulation/streaming.py), each span's rows encoded before the next flies;
-- ``stream``: streamed, encoded in a writer thread while the next span flies (``blfquad run``'s way);
+- ``stream-seq``: streamed in spans (simulation/streaming.py), each span's rows encoded before the next flies
+  (``blfquad run``'s way);
+- ``stream``: streamed, encoded in a writer thread while the next span flies (``overlap=True``);
 - ``cli``: ``blfquad run paper --set duration_s=600 --out DIR`` itself (its "flight X s, total Y s").
 
 Per way: steps/s of flight time (the engine's own time), the whole process (start to exit, wall) and its peak

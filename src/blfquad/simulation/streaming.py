@@ -3,8 +3,10 @@
 The in-memory flight (runner.py :func:`~blfquad.simulation.runner.fly_resolved`) keeps one log row per control
 sample (``engine.L_SIZE`` float64 columns: 456 MB for 600,000 samples), then transposes it and encodes the
 whole Parquet file in memory (255 MB more). Here the engine flies ``chunk`` samples into a reused buffer, the
-rows go to a pyarrow ``ParquetWriter`` (one row group a chunk) in a writer thread while the engine flies the next
-chunk into a second buffer, and the file is hashed as it is written. Memory stays at two chunk buffers and the
+rows go to a pyarrow ``ParquetWriter`` (one row group a chunk), and the file is hashed as it is written; with
+``overlap`` a writer thread encodes a chunk while the engine flies the next into a second buffer (not the
+default: on this project's shared 2-core machine it cost the engine a quarter of its rate and saved no time of
+the whole process, benchmarks/bench_logged.py). Memory stays at two chunk buffers and the
 writer's row group, whatever the duration; the engine writes its rows into buffers that stay in the cache
 instead of first touching fresh pages. The values are the in-memory flight's, bit for bit (the same engine
 arithmetic: :func:`_fly_span` is :func:`engine._fly <blfquad.simulation.engine._fly>`'s loop over a span of
@@ -13,7 +15,7 @@ samples); the file has the same columns, units, metadata and compression, in mor
 **The span engine.** :func:`span_engine` compiles, per controller, :func:`_fly_span`: the samples k0 <= k < k1
 of one flight, resumable (the first span seeds the sensor and begins the summary; the caller ends it with
 :func:`engine.end_summary <blfquad.simulation.engine.end_summary>`). Its work arrays (:func:`new_scratch`) live
-across the spans. It releases the GIL (``nogil``) so that the writer thread encodes meanwhile; the spans of
+across the spans. It releases the GIL (``nogil``) so that a writer thread can encode meanwhile; the spans of
 one flight run in one thread (numba's random generator, which the sensor draws from, is per thread).
 """
 
@@ -217,7 +219,7 @@ def fly_streamed(
     out_dir: Path,
     log_every: int = 1,
     chunk: int = CHUNK,
-    overlap: bool = True,
+    overlap: bool = False,
 ) -> tuple[Result, Streamed]:
     """Fly ``cfg`` with registered ``controller`` (resolved, as runner.fly_resolved takes them) and stream its log,
     every ``log_every``-th sample, into a trajectory.parquet in a temporary folder of ``out_dir``, ``chunk``
