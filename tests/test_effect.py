@@ -335,14 +335,15 @@ def test_a_varied_key_whose_condition_is_varied_too_is_checked_per_run(tmp_path)
     from blfquad.simulation.batch import make_spec, run_batch
 
     vary = ["disturbance.kind=[paper, step]", "disturbance.step_time_s=[0.05]"]
-    run_batch(make_spec("paper", "pid", 1, vary, ["duration_s=0.1"]), tmp_path, figure=False)
+    sets = ["duration_s=0.1", "disturbance.kind='step'", "disturbance.step=[1, 0, 0, 0, 0, 0]"]  # a step to time
+    run_batch(make_spec("paper", "pid", 1, vary, sets), tmp_path, figure=False)
     import csv
 
     with (tmp_path / "runs.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert [r["status"] for r in rows] == ["invalid", "ok"]
     assert rows[0]["status_detail"].startswith("at disturbance.kind=paper, disturbance.step_time_s=0.05: ")
-    assert "disturbance.step_time_s: has no effect with disturbance.kind = 'paper'" in rows[0]["status_detail"]
+    assert "disturbance.step: has no effect with disturbance.kind = 'paper'" in rows[0]["status_detail"]
 
 
 def test_a_batch_run_rechecks_the_keys_whose_condition_is_varied_and_only_those():

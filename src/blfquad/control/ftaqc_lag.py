@@ -77,7 +77,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydantic import Field
 
 from blfquad.compiled import hot
 from blfquad.control import ftaqc as ft
@@ -106,13 +105,13 @@ from blfquad.control.common import (
     init_common_state,
     position_stage,
 )
+from blfquad.control.ftaqc_lag_gains import FtaqcLagGains
 from blfquad.control.limited_filter import limited_filter_step, rate_decay, rotor_input_limits
 from blfquad.control.spec import ControllerSpec, Start
 from blfquad.errors import ConfigError
 from blfquad.layout import Layout
 from blfquad.plant.mixing import inputs_of_forces
 from blfquad.plant.params import P_B, P_FMAX, P_FMIN, P_JXX, P_JYY, P_JZZ, P_K, P_L, P_M, P_SIZE
-from blfquad.scenarios.fields import NonNeg, NonNegVec6, PosFloat, PosVec6
 from blfquad.vectors import (
     REF_AX,
     REF_AZ,
@@ -197,59 +196,6 @@ STATE = Layout(
 )
 (B_A, B_FS, B_INIT, B_RING, B_HEAD, B_PM_POS, B_PM_VEL, B_GOV, B_TG, B_BIAS, B_RHAT, BS_SIZE) = STATE.offsets()
 STATE.check(globals())
-
-
-class FtaqcLagGains(ft.FtaqcGains):
-    """``ftaqc-lag`` (this module): ftaqc's gains, then the actuator step, the predictor, the smoothing rule
-    and the Phi_{i,2} factors (docs/actuator-lag.md). The assumed lag and delay are in ``[nominal]``."""
-
-    k3: PosFloat = Field(25.0, description="1/s, k_3 of the actuator step (z_3' = -k_3 z_3)")
-    actuator_filter_wn: PosFloat = Field(150.0, description="rad/s, the actuator step's command filter (eq. 19 form)")
-    actuator_filter_damping: PosFloat = Field(0.8, description="its damping")
-    actuator_compensation: bool = Field(True, description="q_2' = -k_2 q_2 + (xi_3 - v) (eq. 25 pattern)")
-    actuator_saturation_model: bool = Field(True, description="clip the actuator model to the nominal rotor limits")
-    predictor: bool = Field(True, description="carry the measurement over nominal.sensing_delay_s")
-    rate_bandwidth: NonNegVec6 = Field(
-        [0.0] * 6, description="rad/s, omega_i: delta_i = Delta^2/((1-kappa) omega_i Phi_2^2) (0: eq. 37's delta_i)"
-    )
-    delta_max: PosVec6 = Field([10.0] * 6, description="caps on that delta_i (the residual of the Lyapunov bound)")
-    phi2_scale: PosVec6 = Field([1.0] * 6, description="factors on Phi_{i,2} (times boundary2.scale)")
-    governor_accel: NonNeg = Field(0.0, description="m/s^2, start-up governor's acceleration budget (0: none)")
-    governor_min_s: NonNeg = Field(0.5, description="s, the governor's shortest duration")
-    governor_max_s: NonNeg = Field(1.5, description="s, its longest duration (keep it below boundary.tc_s)")
-    kh_max: NonNeg = Field(
-        0.0, description="item 7: eq. 37's slope K times the control step h stays <= this (0: no floor on delta_i)"
-    )
-    rotor_allocation: bool = Field(
-        False, description="item 8: U_1..U_4 allocated within the nominal rotor limits, roll and pitch first, yaw last"
-    )
-    certainty: list[bool] = Field(
-        [False] * 6,
-        min_length=6,
-        max_length=6,
-        description="item 9, per channel: eq. 37 as printed (false), or u = -Delta + kappa * eq. 37 (true: Delta "
-        "cancelled, only the quantizer's sector dominated; docs/actuation.md)",
-    )
-    bias_gain: NonNegVec6 = Field([0.0] * 6, description="1/s, item 9: b_i' = gamma_b eta_i, the bias estimate")
-    bias_max: PosVec6 = Field([5.0] * 6, description="item 9: |b_i| <= b_max (channel units)")
-    tilt_on_model: bool = Field(
-        False,
-        description="item 11: u_1, u_2 scaled by r = min(1, u_3 / (g + z_d'')) before eqs. 49-50, so the tilt is "
-        "never steeper than eq. 49's and a lighter vehicle does not raise the x, y loop gain by m_n / m",
-    )
-    mass_ratio_s: NonNeg = Field(
-        0.0, description="s, item 11 (with tilt_on_model): a low-pass time constant T_m on r (0: r of the sample)"
-    )
-    actuator_limits: bool = Field(
-        False,
-        description="item 12: the actuator filter limited in magnitude (the nominal rotors' range: U_1 whole, each "
-        "torque with the thrust at hover) and rate (the full range in tau_n), its difference to v compensated in q_2 "
-        "(command-filtered backstepping, Farrell, Polycarpou, Sharma and Dong, IEEE TAC 2009)",
-    )
-    barrier_floor: float = Field(
-        1e-9, gt=0.0, lt=1.0, description="item 10: floor on (Phi^2 - z^2) / Phi^2 in the laws: past the barrier the "
-        "gains stay at most 1/floor times their value at z = 0 (ftaqc: 1e-9, a numerical guard)",
-    )
 
 
 def pack_ftaqc_lag(header: np.ndarray, g, cfg) -> np.ndarray:

@@ -52,6 +52,7 @@ from blfquad.control.spec import ControllerSpec
 from blfquad.layout import Layout
 from blfquad.plant.attitude import body_rates
 from blfquad.plant.params import P_JXX, P_JYY, P_JZZ, P_M
+from blfquad.scenarios.effect import never
 from blfquad.scenarios.fields import PosFloat, PosVec3, Strict
 from blfquad.vectors import (
     REF_AX,
@@ -87,6 +88,9 @@ PARAMS.check(globals())
 CS_SIZE = S_SIZE  # the common header only: the law itself is static
 
 
+_NO_FILTER = "se3 filters no attitude reference (its attitude error is e_R, not phi_d, theta_d)"
+
+
 class Se3Gains(Strict):
     """SE(3) geometric controller (this module; Lee, Leok and McClamroch 2010, in RotorPy's SE3Control form).
     Defaults: RotorPy SE3Control's own gains. Position gains per world axis (x, y, z), attitude gains per body
@@ -96,8 +100,8 @@ class Se3Gains(Strict):
     kd_pos: PosVec3 = Field([4.0, 4.0, 9.0], description="1/s, k_v on the velocity error")
     kp_att: PosVec3 = Field([310.0, 310.0, 310.0], description="1/s^2, k_R on the attitude error e_R")
     kd_att: PosVec3 = Field([57.0, 57.0, 57.0], description="1/s, k_W on the body-rate error")
-    att_ref_wn: PosFloat = Field(40.0, description="rad/s, common header only (se3 filters no reference)")
-    att_ref_damping: PosFloat = Field(0.8, description="common header only")
+    att_ref_wn: PosFloat = Field(40.0, description="rad/s, common header only", json_schema_extra=never(_NO_FILTER))
+    att_ref_damping: PosFloat = Field(0.8, description="common header only", json_schema_extra=never(_NO_FILTER))
 
 
 def pack_se3(header: np.ndarray, gains, cfg) -> np.ndarray:

@@ -9,7 +9,11 @@ included) that acts only under some settings declares them with :func:`applies`:
 Each argument of :func:`applies` is one alternative: a table of conditions that must all hold; the key acts when
 any alternative holds. A condition's path without a dot names a sibling key (the same table, or the same term of
 a list of tables); a dotted path is absolute from the config's root. Its value is the list of values under which
-the key acts, or ``{"not": [...]}``, the values under which it does not. A key with no declaration always acts.
+the key acts, or ``{"not": [...]}``, the values under which it does not; for a key whose value is a list (one
+entry per channel or axis), ``{"any": [...]}`` holds when some entry is one of the values and ``{"any_not": [...]}``
+when some entry is none of them (a per-channel rule declared on the whole vector: the key acts when it acts on
+some channel). A key with no declaration always acts; one declared with :func:`never` acts under no setting (it is
+kept for a reason its declaration gives, e.g. the controllers' vehicle model mirrors the plant's keys).
 
 :func:`check_effect` (run by ``Config``'s last validator, so by every way a config is made: a file, ``--set``,
 ``--vary``, Python) refuses a key that the scenario *sets* (pydantic's ``model_fields_set``, through the whole
@@ -30,14 +34,32 @@ from pydantic_core import PydanticCustomError
 INERT_ERROR = "inert_key"  # the pydantic error type of a refusal (loader.format_validation prints it as is)
 
 
+FORMS = ("not", "any", "any_not")  # a condition's value: a list of values, or one of these tables
+
+
 def applies(*alternatives: dict[str, Any]) -> dict[str, Any]:
     """The ``json_schema_extra`` of a key that acts only when one of ``alternatives`` holds (module docstring)."""
     for alt in alternatives:
         for path, values in alt.items():
-            ok = isinstance(values, list) or (isinstance(values, dict) and list(values) == ["not"])
+            ok = isinstance(values, list) or (
+                isinstance(values, dict) and len(values) == 1 and list(values)[0] in FORMS
+            )
             if not ok:
-                raise TypeError(f"applies: condition on {path!r} must be a list of values or {{'not': [...]}}")
+                raise TypeError(
+                    f"applies: condition on {path!r} must be a list of values or {{'not' | 'any' | 'any_not': [...]}}"
+                )
     return {"applies": [dict(a) for a in alternatives]}
+
+
+def never(reason: str) -> dict[str, Any]:
+    """The ``json_schema_extra`` of a key that acts under no setting, with the reason it is kept (set to anything
+    but its default, it is refused: ``has no effect: <reason>``)."""
+    return {"never": reason}
+
+
+def never_reason(model: type[BaseModel], name: str) -> str | None:
+    extra = model.model_fields[name].json_schema_extra
+    return extra.get("never") if isinstance(extra, dict) else None
 
 
 def conditions(model: type[BaseModel], name: str) -> list[dict[str, Any]] | None:
@@ -69,14 +91,22 @@ def _lookup(root: BaseModel, owner: BaseModel, owner_path: str, path: str) -> tu
 
 
 def _holds(value: Any, values: Any) -> bool:
-    if isinstance(values, dict):
+    if isinstance(values, dict) and "not" in values:
         return value not in values["not"]
+    if isinstance(values, dict) and "any" in values:
+        return any(v in values["any"] for v in value)
+    if isinstance(values, dict):
+        return any(v not in values["any_not"] for v in value)
     return value in values
 
 
 def _want(shown: str, values: Any) -> str:
-    if isinstance(values, dict):
+    if isinstance(values, dict) and "not" in values:
         return f"{shown} is not " + " or ".join(_fmt(v) for v in values["not"])
+    if isinstance(values, dict) and "any" in values:
+        return f"some entry of {shown} is " + " or ".join(_fmt(v) for v in values["any"])
+    if isinstance(values, dict):
+        return f"some entry of {shown} is not " + " or ".join(_fmt(v) for v in values["any_not"])
     if values == [[]]:
         return f"{shown} is empty"
     if len(values) == 1:
@@ -93,6 +123,9 @@ def _have(shown: str, value: Any) -> str:
 def inert_reason(root: BaseModel, owner: BaseModel, owner_path: str, name: str) -> str | None:
     """Why field ``name`` of ``owner`` (at ``owner_path`` in ``root``) has no effect, or None when it acts:
     ``"has no effect with A = x (it applies when A = y)"``."""
+    reason = never_reason(type(owner), name)
+    if reason is not None:
+        return f"has no effect: {reason}"
     alts = conditions(type(owner), name)
     if not alts:
         return None
@@ -115,6 +148,9 @@ def inert_reason(root: BaseModel, owner: BaseModel, owner_path: str, name: str) 
 
 def when(model: type[BaseModel], name: str, owner_path: str = "") -> str | None:
     """``"applies when A = x or when B = y"`` for a field with conditions (None: it always acts)."""
+    reason = never_reason(model, name)
+    if reason is not None:
+        return f"never applies: {reason}"
     alts = conditions(model, name)
     if not alts:
         return None

@@ -16,7 +16,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, Field, ValidationInfo, model_validator
 
-from blfquad.scenarios.effect import applies, check_effect, inert_paths, prune
+from blfquad.scenarios.disturbance_schema import DisturbanceConfig
+from blfquad.scenarios.effect import applies, check_effect, inert_paths, never, never_reason, prune
 from blfquad.scenarios.fields import NonNeg, PosFloat, PosVec6, Strict, Vec3, Vec6
 
 __all__ = ["NonNeg", "PosFloat", "PosVec6", "Strict", "Vec3", "Vec6"]
@@ -51,6 +52,9 @@ class VehicleConfig(Strict):
         return self
 
 
+_UNMODELLED = "no built-in controller models it (the vehicle's drag and rotor inertia are the plant's)"
+
+
 class NominalConfig(VehicleConfig):
     """The controller's model of the vehicle (``[nominal]``): what the scenario declares, Table 1 where it declares
     nothing (on the RotorPy backend: the ``plant.rotorpy_vehicle`` parameter set's eq.-2 equivalent). It does not
@@ -62,12 +66,20 @@ class NominalConfig(VehicleConfig):
     follow_plant: bool = Field(False, description="the vehicle keys [nominal] leaves out are the flown [plant]'s")
     motor_tau_s: NonNeg = Field(0.0, description="s, the rotor lag the controller assumes (ftaqc-lag)")
     sensing_delay_s: NonNeg = Field(0.0, description="s, the position sensing delay the controller assumes (ftaqc-lag)")
+    # the plant's keys no built-in controller models (the RBF networks learn the drag; none cancels the rotors'
+    # gyroscopic torque): kept so [nominal] reads as [plant] does, refused when set (tests/test_effect_sweep.py)
+    rotor_inertia: NonNeg = Field(3.357e-5, description="kg m^2", json_schema_extra=never(_UNMODELLED))
+    trans_drag: NonNeg = Field(0.25, description="kg/s", json_schema_extra=never(_UNMODELLED))
+    rot_drag: NonNeg = Field(1e-3, description="N m s/rad", json_schema_extra=never(_UNMODELLED))
 
 
 # the keys of [nominal] that are assumptions of the controller, not copies of the true vehicle
 ASSUMED_KEYS = ("motor_tau_s", "sensing_delay_s")
-# the keys of [nominal] that follow [plant] (with follow_plant = true) when [nominal] leaves them out
-FROM_PLANT_KEYS = tuple(k for k in VehicleConfig.model_fields if k not in ASSUMED_KEYS)
+# the keys of [nominal] that follow [plant] (with follow_plant = true) when [nominal] leaves them out: not the
+# ones no controller models
+FROM_PLANT_KEYS = tuple(
+    k for k in VehicleConfig.model_fields if k not in ASSUMED_KEYS and never_reason(NominalConfig, k) is None
+)
 
 
 def nominal_table(plant: dict[str, Any], nominal: dict[str, Any]) -> dict[str, Any]:
@@ -144,20 +156,24 @@ class WindConfig(Strict):
         description="m/s, constant wind, sinusoid offset or Dryden mean",
         json_schema_extra=applies({**_AERO, "kind": ["constant", "sinusoid", "dryden"]}),
     )
-    amplitude_m_s: Vec3 = Field(
+    amplitude_m_s: Vec3 = Field(  # a sinusoid of frequency 0 is sin(0) = 0 whatever its amplitude
         [0.0, 0.0, 0.0],
         description="m/s, sinusoid amplitude or Dryden sigma",
-        json_schema_extra=applies({**_AERO, "kind": ["sinusoid", "dryden"]}),
+        json_schema_extra=applies(
+            {**_AERO, "kind": ["dryden"]}, {**_AERO, "kind": ["sinusoid"], "frequency_hz": {"any_not": [0.0]}}
+        ),
     )
     frequency_hz: Vec3 = Field(
         [0.0, 0.0, 0.0],
         description="Hz, sinusoid frequency",
-        json_schema_extra=applies({**_AERO, "kind": ["sinusoid"]}),
+        json_schema_extra=applies({**_AERO, "kind": ["sinusoid"], "amplitude_m_s": {"any_not": [0.0]}}),
     )
     phase_s: Vec3 = Field(
         [0.0, 0.0, 0.0],
         description="s, sinusoid phase offset",
-        json_schema_extra=applies({**_AERO, "kind": ["sinusoid"]}),
+        json_schema_extra=applies(
+            {**_AERO, "kind": ["sinusoid"], "amplitude_m_s": {"any_not": [0.0]}, "frequency_hz": {"any_not": [0.0]}}
+        ),
     )
     altitude_m: PosFloat = Field(
         2.0,
@@ -220,74 +236,6 @@ class ReferenceConfig(Strict):
                 "(blfquad.simulate(..., reference=f)); it cannot come from TOML"
             )
         return self
-
-
-_ALONE = {"terms": [[]]}  # a key of the single-kind form acts only without terms
-
-
-class DisturbanceTerm(Strict):
-    """One term of ``disturbance.terms``: only its own kind (the paper's d_1..d_6 is a term of its own)."""
-
-    kind: Literal["paper", "step", "gust"] = Field(description="the term's kind: paper, step or gust")
-    scale: NonNeg = Field(
-        1.0, description="multiplies the paper's d_1..d_6", json_schema_extra=applies({"kind": ["paper"]})
-    )
-    step: Vec6 = Field(
-        [0.0] * 6, description="from step_time_s on (m/s^2, rad/s^2)", json_schema_extra=applies({"kind": ["step"]})
-    )
-    step_time_s: NonNeg = Field(0.0, description="s", json_schema_extra=applies({"kind": ["step"]}))
-    gust: Vec3 = Field(
-        [0.0] * 3,
-        description="1-cosine gust amplitude on d_1..d_3 [m/s^2]",
-        json_schema_extra=applies({"kind": ["gust"]}),
-    )
-    gust_time_s: NonNeg = Field(0.0, description="s", json_schema_extra=applies({"kind": ["gust"]}))
-    gust_duration_s: PosFloat = Field(1.0, description="s", json_schema_extra=applies({"kind": ["gust"]}))
-
-
-class DisturbanceConfig(Strict):
-    """d_1..d_6 of eq. 1 (scenarios/disturbance.py): one kind (``step`` and ``gust`` add to the paper's d_1..d_6
-    times ``scale``), or ``terms``, a list of terms summed, each only its own kind."""
-
-    kind: Literal["paper", "none", "step", "gust"] = Field("paper", json_schema_extra=applies(_ALONE))
-    scale: NonNeg = Field(
-        1.0,
-        description="multiplies the paper's d_1..d_6",
-        json_schema_extra=applies({**_ALONE, "kind": ["paper", "step", "gust"]}),
-    )
-    step: Vec6 = Field(
-        [0.0] * 6,
-        description="added to d_1..d_6 from step_time_s (m/s^2, rad/s^2)",
-        json_schema_extra=applies({**_ALONE, "kind": ["step"]}),
-    )
-    step_time_s: NonNeg = Field(0.0, description="s", json_schema_extra=applies({**_ALONE, "kind": ["step"]}))
-    gust: Vec3 = Field(
-        [0.0] * 3,
-        description="1-cosine gust amplitude on d_1..d_3 [m/s^2]",
-        json_schema_extra=applies({**_ALONE, "kind": ["gust"]}),
-    )
-    gust_time_s: NonNeg = Field(0.0, description="s", json_schema_extra=applies({**_ALONE, "kind": ["gust"]}))
-    gust_duration_s: PosFloat = Field(1.0, description="s", json_schema_extra=applies({**_ALONE, "kind": ["gust"]}))
-    terms: list[DisturbanceTerm] = Field(
-        default_factory=list, description="[{kind = ...}, ...]: terms summed, instead of the keys above"
-    )
-
-    def term_list(self) -> list[DisturbanceTerm]:
-        """The terms flown: ``terms``, or the single kind as terms (``step``: the paper's, then the step)."""
-        if self.terms:
-            return list(self.terms)
-        if self.kind == "none":
-            return []
-        out = [DisturbanceTerm(kind="paper", scale=self.scale)]
-        if self.kind == "step":
-            out.append(DisturbanceTerm(kind="step", step=self.step, step_time_s=self.step_time_s))
-        elif self.kind == "gust":
-            out.append(
-                DisturbanceTerm(
-                    kind="gust", gust=self.gust, gust_time_s=self.gust_time_s, gust_duration_s=self.gust_duration_s
-                )
-            )
-        return out
 
 
 class InitialConfig(Strict):
@@ -449,11 +397,13 @@ class SensorConfig(Strict):
     )
     rate_noise_rad_s: NonNeg = Field(0.01, description="rad/s, std of body-rate noise", json_schema_extra=_DIFFERENCE)
     accel_noise_density: NonNeg = Field(
-        BMI088["accel_noise_density"], description="m/s^2/sqrt(Hz), accelerometer white noise",
+        BMI088["accel_noise_density"],
+        description="m/s^2/sqrt(Hz), accelerometer white noise",
         json_schema_extra=_KALMAN,
     )
     accel_bias_walk: NonNeg = Field(
-        BMI088["accel_bias_walk"], description="m/s^3/sqrt(Hz), accelerometer bias random walk",
+        BMI088["accel_bias_walk"],
+        description="m/s^3/sqrt(Hz), accelerometer bias random walk",
         json_schema_extra=_KALMAN,
     )
     accel_bias_m_s2: NonNeg = Field(
