@@ -1,7 +1,7 @@
 # The two commands of the README:
 #   make reproduce   set everything up, then run the paper's experiment (blfquad reproduce)
 #   make test        set everything up, then run the linter and the test suite
-#   make test-long   the long evidence cases (tests/test_evidence.py -m long); make evidence: store fresh figures
+#   make test-long   the long cases (-m long: the evidence, the full effect sweep); make evidence: store fresh figures
 # and `make docs`: the documentation site, built strict (any warning fails) into site/
 # Every setup installs the locked versions (requirements/*.txt, hashed; docs/reproducibility.md), then blfquad
 # itself without its dependencies. `make lock` refreshes the lock within pyproject.toml's ranges (uv pip compile);
@@ -55,8 +55,8 @@ test: setup-test
 	$(BIN)/ruff check src tests benchmarks examples scripts
 	$(BIN)/python -m pytest -q
 
-test-long: setup-test  # the long evidence cases (the ablation): about 2 minutes
-	$(BIN)/python -m pytest -q -m long tests/test_evidence.py
+test-long: setup-test  # the long evidence cases (the ablation) and the full effect sweep: about 2 minutes
+	$(BIN)/python -m pytest -q -m long tests/test_evidence.py tests/test_effect_sweep.py
 
 evidence: setup-test  # fly every case the docs quote again and store the figures (docs/evidence.json, .md, img/)
 	$(BIN)/python scripts/evidence.py --write --all
