@@ -429,3 +429,53 @@ def test_the_rule_is_one_mechanism_any_strict_model_can_declare():
     assert when(Gains, "horizon_s", "controller.x") == "applies when controller.x.predictor = true"
     with pytest.raises(TypeError):
         applies({"kind": "step"})  # a condition is a list of values
+
+
+# ---- the forms the sweep needed (tests/test_effect_sweep.py) --------------------------------------------------
+def test_a_per_channel_rule_and_a_key_that_never_acts():
+    from pydantic import Field
+    from pydantic_core import PydanticCustomError
+
+    from blfquad.scenarios.effect import applies, check_effect, never, when
+    from blfquad.scenarios.fields import Strict
+
+    class Gains(Strict):
+        certainty: list[bool] = [False, False]
+        bias_gain: list[float] = Field([0.0, 0.0], json_schema_extra=applies({"certainty": {"any": [True]}}))
+        bias_max: list[float] = Field(
+            [5.0, 5.0], json_schema_extra=applies({"certainty": {"any": [True]}, "bias_gain": {"any_not": [0.0]}})
+        )
+        spare: float = Field(1.0, json_schema_extra=never("nothing reads it"))
+
+    with pytest.raises(PydanticCustomError) as info:
+        check_effect(Gains(bias_gain=[0.1, 0.0]))
+    assert info.value.message() == (
+        "bias_gain: has no effect with certainty = [False, False] (it applies when some entry of certainty is true)"
+    )
+    check_effect(Gains(certainty=[False, True], bias_gain=[0.0, 0.1], bias_max=[1.0, 1.0]))  # acts on a channel
+    with pytest.raises(PydanticCustomError, match=r"^bias_max: has no effect with bias_gain = \[0.0, 0.0\]"):
+        check_effect(Gains(certainty=[True, True], bias_max=[1.0, 1.0]))
+    with pytest.raises(PydanticCustomError, match="^spare: has no effect: nothing reads it$"):
+        check_effect(Gains(spare=2.0))
+    assert when(Gains, "spare") == "never applies: nothing reads it"
+    with pytest.raises(TypeError):
+        applies({"certainty": {"some": [True]}})
+
+
+def test_a_gain_whose_rule_names_the_config_is_refused_when_the_user_sets_it():
+    """ftaqc-lag's actuator step acts with an assumed rotor lag: k3 given with nominal.motor_tau_s = 0 is refused;
+    the preset's own ftaqc-lag table (actuator_filter_wn = 60, not its default) is not, as a file's table serves
+    every config around it."""
+    msg = refusal(
+        "run", "paper", "-c", "ftaqc-lag", "--set", "duration_s=0.01", "--set", "nominal.motor_tau_s=0",
+        "--set", "controller.ftaqc-lag.k3=50",
+    )  # fmt: skip
+    assert msg.endswith(
+        "controller.ftaqc-lag.k3: has no effect with nominal.motor_tau_s = 0 (it applies when nominal.motor_tau_s "
+        "is not 0)"
+    ), msg
+    res = blfquad.simulate("paper", "ftaqc-lag", sets=["duration_s=0.01", "nominal.motor_tau_s=0"], log=False)
+    assert res.status == "ok"
+    with pytest.raises(ConfigError, match=r"controller.ftaqc-lag.predictor: has no effect with nominal.sensing_del"):
+        sets = ["nominal.sensing_delay_s=0", "controller.ftaqc-lag.predictor=false"]
+        blfquad.simulate("paper", "ftaqc-lag", sets=sets)

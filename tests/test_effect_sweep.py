@@ -284,7 +284,7 @@ def flown(scenario: str, sets: list[str], controller: str) -> list:
     ident = (scenario, tuple(sets), controller)
     if ident not in _FLOWN:
         cfg = build_config(scenario, sets)
-        gains = controller_gains(cfg.controller, controller, set_keys(sets))
+        gains = controller_gains(cfg.controller, controller, set_keys(sets), cfg)
         res = fly_resolved(cfg, controller, gains)
         _FLOWN[ident] = [res.log, res.summary]
     return _FLOWN[ident]
@@ -304,21 +304,22 @@ def sweep(key: str, controller: str | None = None, fly_every: bool = False) -> t
     the first), and check every other setting's refusal."""
     if controller is None:
         scenario, keys, prefix, controllers = BARE, config_universe(), "", COMPILED
-    else:
-        scenario, keys, prefix, controllers = (
-            "paper",
-            gains_universe(controller),
-            f"controller.{controller}.",
-            (controller,),
-        )
+    else:  # a gain's rule may name config keys (ftaqc-lag's actuator step: nominal.motor_tau_s)
+        scenario, prefix, controllers = "paper", f"controller.{controller}.", (controller,)
+        keys = {**config_universe(), **gains_universe(controller)}
     model, name, _ = keys[key]
 
-    def root_of(sets: list[str]) -> BaseModel:
+    def roots_of(sets: list[str]) -> tuple[Config, BaseModel]:
+        """(the config, the key's root: the config or the gains)."""
         cfg = build_config(scenario, sets)
-        return cfg if controller is None else controller_gains(cfg.controller, controller, set_keys(sets))
+        if controller is None:
+            return cfg, cfg
+        return cfg, controller_gains(cfg.controller, controller, set_keys(sets), cfg)
 
-    base = base_values(root_of(NATIVE), keys, prefix)
-    base = {(prefix + k if controller else k): v for k, v in base.items()}
+    cfg0, root0 = roots_of(NATIVE)
+    base = base_values(cfg0, config_universe())
+    if controller is not None:
+        base |= {prefix + k: v for k, v in base_values(root0, gains_universe(controller), prefix).items()}
     for k, (m, n, _) in keys.items():  # the sweep's one term starts as the paper's, at the term's defaults
         if k.startswith(TERM):
             base[k] = "paper" if n == "kind" else m.model_fields[n].get_default(call_default_factory=True)
@@ -331,7 +332,7 @@ def sweep(key: str, controller: str | None = None, fly_every: bool = False) -> t
         sets = as_sets(setting, base) + ACTING_WORLD.get(key, [])
         rotorpy = setting.get("plant.backend") == "rotorpy"
         try:
-            root = root_of((ROTORPY if rotorpy else NATIVE) + sets)
+            cfg, root = roots_of((ROTORPY if rotorpy else NATIVE) + sets)
         except ConfigError:
             counts["unreachable"] += 1  # a key of the setting has no effect in it: another setting covers it
             continue
@@ -344,9 +345,9 @@ def sweep(key: str, controller: str | None = None, fly_every: bool = False) -> t
         shown = prefix + path
         owner_path, _, field = path.rpartition(".")
         owner = value_at(root, owner_path) if owner_path else root
-        if inert_reason(root, owner, plain(owner_path) and owner_path, field) is not None:
+        if inert_reason(root, owner, owner_path, field, cfg if controller else None) is not None:
             try:
-                root_of(start + with_key)
+                roots_of(start + with_key)
             except ConfigError as exc:
                 if str(exc).startswith(f"{shown}: has no effect"):
                     counts["refused"] += 1

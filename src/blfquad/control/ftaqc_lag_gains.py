@@ -10,6 +10,9 @@ from blfquad.scenarios.effect import applies
 from blfquad.scenarios.fields import NonNeg, NonNegVec6, PosFloat, PosVec6
 
 # when a key acts (scenarios/effect.py; a per-channel rule on the whole vector: it acts when it acts on some channel)
+# the actuator step's keys act with an assumed rotor lag (tau_n = 0: u = v); a condition on the config is checked for
+# the keys the user sets (scenarios/effect.py check_effect)
+_LAG = applies({"nominal.motor_tau_s": {"not": [0.0]}})
 _GOV = applies({"governor_accel": {"not": [0.0]}})  # the start-up governor's keys, when it is on
 _CERT = applies({"certainty": {"any": [True]}})  # item 9's bias, on the channels with certainty
 _BIAS = applies({"certainty": {"any": [True]}, "bias_gain": {"any_not": [0.0]}})
@@ -25,12 +28,20 @@ class FtaqcLagGains(ft.FtaqcGains):
         json_schema_extra=applies({"rate_bandwidth": {"any": [0.0]}}),
     )
 
-    k3: PosFloat = Field(25.0, description="1/s, k_3 of the actuator step (z_3' = -k_3 z_3)")
-    actuator_filter_wn: PosFloat = Field(150.0, description="rad/s, the actuator step's command filter (eq. 19 form)")
-    actuator_filter_damping: PosFloat = Field(0.8, description="its damping")
+    k3: PosFloat = Field(25.0, description="1/s, k_3 of the actuator step (z_3' = -k_3 z_3)", json_schema_extra=_LAG)
+    actuator_filter_wn: PosFloat = Field(
+        150.0, description="rad/s, the actuator step's command filter (eq. 19 form)", json_schema_extra=_LAG
+    )
+    actuator_filter_damping: PosFloat = Field(0.8, description="its damping", json_schema_extra=_LAG)
     actuator_compensation: bool = Field(True, description="q_2' = -k_2 q_2 + (xi_3 - v) (eq. 25 pattern)")
-    actuator_saturation_model: bool = Field(True, description="clip the actuator model to the nominal rotor limits")
-    predictor: bool = Field(True, description="carry the measurement over nominal.sensing_delay_s")
+    actuator_saturation_model: bool = Field(
+        True, description="clip the actuator model to the nominal rotor limits", json_schema_extra=_LAG
+    )
+    predictor: bool = Field(
+        True,
+        description="carry the measurement over nominal.sensing_delay_s",
+        json_schema_extra=applies({"nominal.sensing_delay_s": {"not": [0.0]}}),
+    )
     rate_bandwidth: NonNegVec6 = Field(
         [0.0] * 6, description="rad/s, omega_i: delta_i = Delta^2/((1-kappa) omega_i Phi_2^2) (0: eq. 37's delta_i)"
     )
@@ -73,6 +84,7 @@ class FtaqcLagGains(ft.FtaqcGains):
         description="item 12: the actuator filter limited in magnitude (the nominal rotors' range: U_1 whole, each "
         "torque with the thrust at hover) and rate (the full range in tau_n), its difference to v compensated in q_2 "
         "(command-filtered backstepping, Farrell, Polycarpou, Sharma and Dong, IEEE TAC 2009)",
+        json_schema_extra=_LAG,
     )
     barrier_floor: float = Field(
         1e-9, gt=0.0, lt=1.0, description="item 10: floor on (Phi^2 - z^2) / Phi^2 in the laws: past the barrier the "

@@ -80,12 +80,18 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
+_UNKNOWN = object()  # a condition's path outside the tree checked (a gain's condition on the config, no config given)
+
+
 def _lookup(root: BaseModel, owner: BaseModel, owner_path: str, path: str) -> tuple[str, Any]:
-    """(shown path, value) of a condition's path: a sibling of ``owner`` or an absolute dotted path."""
+    """(shown path, value) of a condition's path: a sibling of ``owner`` or an absolute dotted path (``_UNKNOWN``
+    when ``root`` has no such path)."""
     if "." not in path:
         return (f"{owner_path}.{path}" if owner_path else path), getattr(owner, path)
     node: Any = root
     for part in path.split("."):
+        if not isinstance(node, BaseModel) or part not in type(node).model_fields:
+            return path, _UNKNOWN
         node = getattr(node, part)
     return path, node
 
@@ -120,9 +126,12 @@ def _have(shown: str, value: Any) -> str:
     return f"{shown} = {_fmt(value)}"
 
 
-def inert_reason(root: BaseModel, owner: BaseModel, owner_path: str, name: str) -> str | None:
+def inert_reason(
+    root: BaseModel, owner: BaseModel, owner_path: str, name: str, context: BaseModel | None = None
+) -> str | None:
     """Why field ``name`` of ``owner`` (at ``owner_path`` in ``root``) has no effect, or None when it acts:
-    ``"has no effect with A = x (it applies when A = y)"``."""
+    ``"has no effect with A = x (it applies when A = y)"``. A dotted path is looked up in ``context`` when given
+    (a controller's gains: the config they fly in), else in ``root``; a path neither has holds (the key acts)."""
     reason = never_reason(type(owner), name)
     if reason is not None:
         return f"has no effect: {reason}"
@@ -135,9 +144,9 @@ def inert_reason(root: BaseModel, owner: BaseModel, owner_path: str, name: str) 
         failed = []
         parts = []
         for path, values in alt.items():
-            shown, value = _lookup(root, owner, owner_path, path)
+            shown, value = _lookup(root if context is None or "." not in path else context, owner, owner_path, path)
             parts.append(_want(shown, values))
-            if not _holds(value, values):
+            if value is not _UNKNOWN and not _holds(value, values):
                 failed.append(_have(shown, value))
         if not failed:
             return None
@@ -188,18 +197,24 @@ def _plain(path: str) -> str:
 
 
 def check_effect(
-    root: BaseModel, varied: frozenset[str] | set[str] = frozenset(), keys: frozenset[str] | None = None
+    root: BaseModel,
+    varied: frozenset[str] | set[str] = frozenset(),
+    keys: frozenset[str] | None = None,
+    context: BaseModel | None = None,
 ) -> None:
     """Refuse (``PydanticCustomError``) the first key set to a non-default value, or varied, that has no effect.
     ``varied``: dotted keys (``disturbance.step``) checked whatever their value. ``keys``: when given, only these
     keys (concrete paths, :func:`keys_to_recheck`) are checked, not the whole tree: a batch's run, whose other keys
-    were checked once in its base config and cannot have changed their effect."""
+    were checked once in its base config and cannot have changed their effect. ``context``: the config a
+    controller's gains (``root``) fly in; their conditions on it are checked for the ``varied`` (the user's own)
+    keys only: a file's gains table serves every config around it, as its other keys serve every controller."""
     fields = walk(root) if keys is None else (_field_at(root, key) for key in sorted(keys))
     for owner, path, name in fields:
         key = f"{path}.{name}" if path else name
         if name not in owner.model_fields_set and key not in varied and _plain(key) not in varied:
             continue
-        reason = inert_reason(root, owner, path, name)
+        mine = key in varied or _plain(key) in varied
+        reason = inert_reason(root, owner, path, name, context if mine else None)
         if reason is None:
             continue
         info = type(owner).model_fields[name]

@@ -281,10 +281,12 @@ def format_validation(exc: ValidationError, prefix: str = "") -> str:
     return f"{key}: {msg}{shown}"
 
 
-def controller_gains(raw_controller: dict, name: str, explicit: frozenset[str] = frozenset()) -> BaseModel:
+def controller_gains(
+    raw_controller: dict, name: str, explicit: frozenset[str] = frozenset(), cfg: BaseModel | None = None
+) -> BaseModel:
     """Resolve the gains of controller ``name``: its defaults, then ``[controller.<name>]``, then the flat
     keys of ``[controller]``. ``explicit``: the dotted keys the user set (:func:`set_keys`); a gain among them
-    without effect is refused whatever its value."""
+    without effect is refused whatever its value, under the conditions on ``cfg`` (the config flown) too."""
     from blfquad.control import registry
 
     GAINS = registry.gains_models()
@@ -309,7 +311,7 @@ def controller_gains(raw_controller: dict, name: str, explicit: frozenset[str] =
     mine = {k.split(".", 2)[2] for k in explicit if k.startswith(f"controller.{name}.") and k.count(".") == 2}
     mine |= {k.split(".", 1)[1] for k in explicit if k.startswith("controller.") and k.count(".") == 1}
     try:  # a gain that declares when it acts (scenarios/effect.py, paths within the gains table)
-        check_effect(gains, frozenset(mine))
+        check_effect(gains, frozenset(mine), context=cfg)
     except PydanticCustomError as exc:
         raise ConfigError(f"controller.{name}.{exc.message()}") from None
     return gains

@@ -58,7 +58,7 @@ def resolve(
         cfg = build_config(scenario, sets, seed)
     if controller is None:
         return cfg, None
-    gains = controller_gains(cfg.controller, controller, set_keys(sets))
+    gains = controller_gains(cfg.controller, controller, set_keys(sets), cfg)
     preflight(cfg, controller, gains)
     return cfg, gains
 

@@ -88,7 +88,7 @@ class RunBuilder:
         explicit = set_keys(spec.sets)  # every key given: another controller's table has no effect, reset or not
         check_flown_tables(explicit, flown)  # --set controller.<other>.KEY: no effect (--vary: resolve_target)
         mine = frozenset(spec.explicit)
-        self.base_gains = None if flown is None else controller_gains(base_cfg.controller, flown, mine)
+        self.base_gains = None if flown is None else controller_gains(base_cfg.controller, flown, mine, base_cfg)
         self.vary = spec.specs
         keys = [v.key for v in self.vary]
         dup = {k for k in keys if keys.count(k) > 1}
