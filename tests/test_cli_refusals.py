@@ -120,3 +120,20 @@ def test_result_schema_lists_every_status_a_run_can_end_with():
     row = next(line for line in text.splitlines() if line.startswith("| `status` |"))
     listed = set(re.findall(r"`([a-z_]+)`", row)) - {"status"}
     assert listed == set(STATUS_NAMES.values())
+
+
+def test_a_value_with_a_line_breaking_character_is_shown_on_one_line():
+    """Hypothesis found ``--set duration_s=0\\x1e0`` (tests/test_trust.py): the message printed the record
+    separator as it was, and every reader that splits lines as Python does saw two lines. Every character that
+    is not printable is written as its escape."""
+    from typer.testing import CliRunner
+
+    from blfquad.cli import app
+    from blfquad.errors import one_line
+
+    for ch in ("\x1e", "\n", "\u2028", "\x85", "\r", "\x00"):
+        res = CliRunner().invoke(app, ["run", "paper", "--set", f"duration_s=0{ch}0"])
+        lines = res.output.strip().splitlines()
+        assert res.exit_code == 2 and len(lines) == 1, (repr(ch), res.output)
+        assert repr(ch)[1:-1] in lines[0]
+    assert one_line("a\tb\u00e9") == "a\\tb\u00e9"  # printable text, accents included, is kept

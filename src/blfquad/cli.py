@@ -24,6 +24,7 @@ from typer.core import TyperGroup
 from blfquad._version import __version__
 from blfquad.control.registry import SPECS
 from blfquad.embedded.commands import export_app, sil
+from blfquad.errors import one_line
 from blfquad.scenarios.loader import ConfigError, check_flown_tables, set_keys
 
 # click's exception classes, from whichever click this typer uses (recent typer versions vendor their own copy)
@@ -84,11 +85,11 @@ class Group(TyperGroup):
                 exc.show()  # bare `blfquad`: the help (no_args_is_help)
                 sys.exit(exc.exit_code)
             err_console.print(
-                f"blfquad: error: {usage_message(exc, argv)}", markup=False, highlight=False, soft_wrap=True
+                f"blfquad: error: {one_line(usage_message(exc, argv))}", markup=False, highlight=False, soft_wrap=True
             )
             sys.exit(exc.exit_code)
         except ClickException as exc:
-            err_console.print(f"blfquad: error: {exc.format_message()}", markup=False, highlight=False)
+            err_console.print(f"blfquad: error: {one_line(exc.format_message())}", markup=False, highlight=False)
             sys.exit(exc.exit_code)
         except typer.Abort:
             err_console.print("blfquad: aborted", markup=False, highlight=False)
@@ -127,7 +128,7 @@ def root(
 
 def fail(message: str) -> None:
     """Print one line and exit 2 (bad input)."""
-    err_console.print(f"blfquad: error: {message}", markup=False, highlight=False, soft_wrap=True)
+    err_console.print(f"blfquad: error: {one_line(message)}", markup=False, highlight=False, soft_wrap=True)
     raise typer.Exit(2)
 
 

@@ -10,7 +10,7 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-from blfquad.errors import ConfigError
+from blfquad.errors import ConfigError, one_line
 
 console = Console()
 err_console = Console(stderr=True)
@@ -21,7 +21,7 @@ export_app = typer.Typer(
 
 
 def fail(message: str) -> None:
-    err_console.print(f"blfquad: error: {message}", markup=False, highlight=False, soft_wrap=True)
+    err_console.print(f"blfquad: error: {one_line(message)}", markup=False, highlight=False, soft_wrap=True)
     raise typer.Exit(2)
 
 
