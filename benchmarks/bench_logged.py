@@ -8,9 +8,8 @@ shared):
 - ``nolog``: the engine alone, ``simulate(..., log=False)``: the bound of any logged rate;
 - ``memory``: the in-memory log (``simulate`` then ``Result.write``: one row per sample in memory, the file
   encoded at the end): what ``blfquad run`` did before it streamed;
-- ``stream-seq``: streamed in spans (simulation/streaming.py), each span's rows encoded before the next flies
+- ``stream``: streamed in spans (simulation/streaming.py), each span's rows encoded before the next flies
   (``blfquad run``'s way);
-- ``stream``: streamed, encoded in a writer thread while the next span flies (``overlap=True``);
 - ``cli``: ``blfquad run paper --set duration_s=600 --out DIR`` itself (its "flight X s, total Y s").
 
 Per way: steps/s of flight time (the engine's own time), the whole process (start to exit, wall) and its peak
@@ -45,13 +44,13 @@ elif way == "memory":
 else:
     from blfquad.simulation.streaming import fly_streamed
     cfg, gains = resolve("paper", "ftaqc", sets, None)
-    r, st = fly_streamed(cfg, "ftaqc", gains, out, chunk=chunk, overlap=way == "stream")
+    r, st = fly_streamed(cfg, "ftaqc", gains, out, chunk=chunk)
     r.write(out, streamed=st)
     st.discard()
 print("flight", r.wall_time_s, r.samples)
 """
 
-WAYS = ("nolog", "memory", "stream-seq", "stream", "cli")
+WAYS = ("nolog", "memory", "stream", "cli")
 
 
 def _popen_with_rusage() -> None:

@@ -39,7 +39,7 @@ ALLOCATING = {
     "blfquad.control.quantizer": {"quantizer_init"},
     "blfquad.control.boundary": {"boundary_init", "transition_coeffs", "transition_min_bound"},
     "blfquad.control.fuzzy": {"fuzzy_infer", "fuzzy_gains"},
-    "blfquad.simulation.engine": {"plant_loop"},
+    "blfquad.simulation.engine": {"plant_loop", "_new_scratch"},  # _new_scratch: once a flight
 }
 
 

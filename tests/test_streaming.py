@@ -20,9 +20,9 @@ from blfquad.simulation.streaming import fly_streamed, streamable
 DEAD_ROTOR = ["plant.rotor_fault_index=1", "plant.rotor_fault_time_s=1.0", "plant.rotor_fault_effectiveness=0.0"]
 
 
-def _streamed(tmp_path, controller, sets, log_every=1, chunk=700, overlap=True):
+def _streamed(tmp_path, controller, sets, log_every=1, chunk=700):
     cfg, gains = resolve("paper", controller, sets, None)
-    res, stream = fly_streamed(cfg, controller, gains, tmp_path, log_every=log_every, chunk=chunk, overlap=overlap)
+    res, stream = fly_streamed(cfg, controller, gains, tmp_path, log_every=log_every, chunk=chunk)
     try:
         res.write(tmp_path, streamed=stream)
     finally:
@@ -35,16 +35,17 @@ def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
 
 
 @pytest.mark.parametrize(
-    ("controller", "sets", "log_every", "overlap"),
+    ("controller", "sets", "log_every"),
     [
-        ("ftaqc", ["duration_s=2.5"], 1, True),  # spans of 700: the last one short
-        ("ftaqc", ["duration_s=2.5", 'sensor.kind="mocap"'], 3, False),  # the sensor's noise across spans
-        ("pid", ["duration_s=3", *DEAD_ROTOR], 1, True),  # a flight that diverges in its second span
+        ("ftaqc", ["duration_s=2.5"], 1),  # spans of 700: the last one short
+        ("ftaqc-lag", ["duration_s=2.5", 'sensor.kind="mocap"'], 3),  # the sensor's noise across spans
+        ("se3", ["duration_s=2.5", 'sensor.kind="mocap"', 'sensor.estimator="kalman"'], 1),  # the filter's state
+        ("pid", ["duration_s=3", *DEAD_ROTOR], 1),  # a flight that diverges in its second span
     ],
 )
-def test_a_streamed_flight_is_the_in_memory_flight_bit_for_bit(tmp_path, controller, sets, log_every, overlap):
+def test_a_streamed_flight_is_the_in_memory_flight_bit_for_bit(tmp_path, controller, sets, log_every):
     ref = blfquad.simulate("paper", controller, sets=sets)
-    res, back = _streamed(tmp_path, controller, sets, log_every=log_every, overlap=overlap)
+    res, back = _streamed(tmp_path, controller, sets, log_every=log_every)
     assert [v.hex() for v in res.summary] == [v.hex() for v in ref.summary]
     assert res.status == ref.status and res.samples == ref.samples
     assert _same_bits(back.log, ref.log[: ref.samples : log_every])
@@ -84,7 +85,18 @@ def test_blfquad_run_streams_parquet_and_keeps_the_in_memory_way_for_the_others(
     assert sorted(p.name for p in out.iterdir()) == ["result.json", "trajectory.parquet"]
 
 
-def test_the_span_engine_refuses_a_chunk_below_one(tmp_path):
+def test_a_chunk_below_one_is_refused(tmp_path):
     cfg, gains = resolve("paper", "pid", ["duration_s=0.1"], None)
     with pytest.raises(ValueError, match="chunk"):
         fly_streamed(cfg, "pid", gains, tmp_path, chunk=0)
+
+
+def test_the_engine_and_the_spans_share_one_loop(tmp_path):
+    """One loop per controller: the engine flies a flight as one span of the dispatcher (engine.flight_loop)
+    that streaming flies in spans, each span compiled for one signature."""
+    from blfquad.simulation import engine as en
+
+    cid = en.CONTROLLER_IDS["pid"]
+    assert en.closed_loop(cid).py_func.__globals__["_fly"] is en.flight_loop(cid)
+    _streamed(tmp_path, "pid", ["duration_s=0.05"], chunk=20)
+    assert [str(s[-1]) for s in en.flight_loop(cid).signatures] == ["UniTuple(int64 x 2)"]

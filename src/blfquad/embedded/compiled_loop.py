@@ -66,15 +66,4 @@ def run_closed_loop_c(
     step, lib: tuple, ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np.ndarray
 ) -> None:
     """:func:`fly_c` with the loop's work arrays allocated once a flight (the engine's ``_closed_loop``)."""
-    scratch = (
-        np.empty(REF_SIZE),
-        np.zeros(OUT_SIZE),
-        np.empty(N_STATE),
-        np.empty(4),
-        np.empty(6),
-        np.empty(4),
-        np.empty((5, N_STATE)),
-        np.empty(0),
-        np.zeros(en.BK_SIZE),
-    )
-    fly_c(step, lib, ctrl, plant, run, log, res, scratch)
+    fly_c(step, lib, ctrl, plant, run, log, res, en._new_scratch())

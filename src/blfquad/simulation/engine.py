@@ -476,40 +476,42 @@ def _step(t: float, meas: np.ndarray, ref: np.ndarray, cp: np.ndarray, cs: np.nd
     raise NotImplementedError("bind a controller's step with closed_loop(cid)")
 
 
-def _fly(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np.ndarray, scratch: tuple) -> None:
-    """The loop over control samples with the controller bound to ``_step`` (see :func:`_closed_loop` for the
-    arguments; ``scratch`` its work arrays). Compiled without reference counting (blfquad/compiled.py): it
-    allocates nothing."""
+def _fly(
+    ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np.ndarray, scratch: tuple, span: tuple
+) -> bool:
+    """The loop over control samples ``span = (k0, k1)`` of a flight with the controller bound to ``_step`` (see
+    :func:`_closed_loop` for the arguments; ``scratch`` its work arrays, kept from one span to the next), the log
+    row of sample k into ``log[k - k0]`` (a 0-row ``log``: none). The first span (k0 = 0) seeds the sensor and
+    begins the summary; whoever flies the last ends it (:func:`end_summary`). True: the flight stopped (its status
+    is set). The whole flight is one span (:func:`_closed_loop`); ``blfquad run`` streams its log in several
+    (simulation/streaming.py): the same statements in the same order. Compiled without reference counting
+    (blfquad/compiled.py): it allocates nothing."""
     cp, cs = ctrl
     pp, dp, x, f = plant
     rp, n_ctrl, n_sub, plant_dt, box = run
     ref, out, meas, f_cmd, e, u, work, dummy, book = scratch
+    k0, k1 = span
     h = plant_dt * n_sub
     do_log = log.shape[0] > 0
     sp = pp[P_SENS : P_SENS + SP_SIZE]
-    seed_sensor(sp)
-    begin_summary(cp, res)
-    for k in range(n_ctrl):
+    if k0 == 0:
+        seed_sensor(sp)
+        begin_summary(cp, res)
+    for k in range(k0, min(k1, n_ctrl)):
         t = k * h
         reference(t, rp, ref)
         measure(k, t, h, x, meas, sp, f)
         _step(t, meas, ref, cp, cs, out)
         book_link(cs, book)
-        row = log[k] if do_log else dummy
+        row = log[k - k0] if do_log else dummy
         if finish_sample(k, plant, run, scratch, res, row):
-            break
-    end_summary(cp, book, res)
+            return True
+    return False
 
 
-def _closed_loop(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np.ndarray) -> None:
-    """Fly one vehicle with the controller bound to ``_fly`` (the body of every controller's engine, see
-    :func:`closed_loop`). ``ctrl = (cp, cs)`` the controller's parameters and state; ``plant = (pp, dp, x, f)``
-    the vehicle, the disturbance, the state and the auxiliary state (rotor forces, then the sensor's); ``run =
-    (rp, n_ctrl, n_sub, plant_dt, box)`` the reference table, the samples, the RK4 steps per sample and their
-    length, the box. ``x``, ``f``, ``cs`` and ``res`` (the summary, from :func:`new_summary`) are updated in
-    place; ``log`` has L_SIZE columns and either n_ctrl rows or none. :meth:`blfquad.simulation.build.Packed.args`
-    makes the three tuples. This entry allocates the loop's work arrays, once a flight, and calls :func:`_fly`."""
-    scratch = (
+def new_scratch() -> tuple:
+    """The work arrays of a flight's loop (:func:`_fly`), once a flight (the last: the link's bookkeeping)."""
+    return (
         np.empty(REF_SIZE),
         np.zeros(OUT_SIZE),
         np.empty(N_STATE),
@@ -520,7 +522,23 @@ def _closed_loop(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np
         np.empty(0),  # the log row of a flight without a log
         np.zeros(BK_SIZE),
     )
-    _fly(ctrl, plant, run, log, res, scratch)
+
+
+def _closed_loop(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np.ndarray) -> None:
+    """Fly one vehicle with the controller bound to ``_fly`` (the body of every controller's engine, see
+    :func:`closed_loop`). ``ctrl = (cp, cs)`` the controller's parameters and state; ``plant = (pp, dp, x, f)``
+    the vehicle, the disturbance, the state and the auxiliary state (rotor forces, then the sensor's); ``run =
+    (rp, n_ctrl, n_sub, plant_dt, box)`` the reference table, the samples, the RK4 steps per sample and their
+    length, the box. ``x``, ``f``, ``cs`` and ``res`` (the summary, from :func:`new_summary`) are updated in
+    place; ``log`` has L_SIZE columns and either n_ctrl rows or none. :meth:`blfquad.simulation.build.Packed.args`
+    makes the three tuples. This entry allocates the loop's work arrays (:func:`new_scratch`), once a flight,
+    flies every sample as one span and ends the summary."""
+    scratch = _new_scratch()
+    _fly(ctrl, plant, run, log, res, scratch, (0, run[1]))
+    end_summary(ctrl[0], scratch[-1], res)
+
+
+_new_scratch = njit(cache=True)(new_scratch)  # the same arrays, allocated inside the compiled entry
 
 
 def specialize(fn: types.FunctionType, name: str, **bindings: object) -> types.FunctionType:
@@ -542,6 +560,7 @@ def kernel_suffix(cid: int) -> str:
 
 
 _ENGINES: dict[int, Callable] = {}
+_LOOPS: dict[int, Callable] = {}
 _ENGINES_LOCK = threading.Lock()
 
 
@@ -555,12 +574,19 @@ def closed_loop(cid: int) -> Callable:
             spec = registry.SPECS[CONTROLLER_NAMES[cid]]
             # the loop counts references only if the controller's step does (a user's step may allocate)
             nrt = counts_references(spec.step)
-            loop = njit(cache=spec.cache, error_model="numpy", _nrt=nrt)(
+            loop = _LOOPS[cid] = njit(cache=spec.cache, error_model="numpy", _nrt=nrt)(
                 specialize(_fly, f"fly_{spec.ident}", _step=spec.step)
             )
             body = specialize(_closed_loop, f"run_closed_loop_{spec.ident}", _fly=loop)
             engine = _ENGINES[cid] = njit(cache=spec.cache, error_model="numpy")(body)
         return engine
+
+
+def flight_loop(cid: int) -> Callable:
+    """The compiled loop of built-in controller ``cid`` (:func:`_fly` with its step: ``fly_<name>(ctrl, plant,
+    run, log, res, scratch, span)``), the one its engine calls: simulation/streaming.py flies spans with it."""
+    closed_loop(cid)
+    return _LOOPS[cid]
 
 
 class _Announcer(event.Listener):
