@@ -127,7 +127,6 @@ def fly_streamed(
     if chunk < 1:
         raise ValueError(f"chunk: an integer >= 1, got {chunk!r}")
     p = pack(cfg, controller, gains)
-    engine = en.closed_loop(p.cid)  # compiles (or loads) the engine and, with it, its loop
     loop = en.flight_loop(p.cid)
     x, f = p.x0.copy(), p.f0.copy()
     ctrl, plant, run = p.args(x, f)
@@ -141,7 +140,7 @@ def fly_streamed(
         wall = 0.0
         name = en.CONTROLLER_NAMES[p.cid]
         for k0 in range(0, p.n_ctrl, chunk):
-            with en.announce_compile(engine, f"{name} engine", en.COMPILE_S[name]):
+            with en.announce_compile(loop, f"{name} engine", en.COMPILE_S[name]):
                 t0 = time.perf_counter()
                 stopped = loop(ctrl, plant, run, buffer, summary, scratch, (k0, min(k0 + chunk, p.n_ctrl)))
                 wall += time.perf_counter() - t0
