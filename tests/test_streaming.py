@@ -91,12 +91,11 @@ def test_a_chunk_below_one_is_refused(tmp_path):
         fly_streamed(cfg, "pid", gains, tmp_path, chunk=0)
 
 
-def test_the_engine_and_the_spans_share_one_loop(tmp_path):
-    """One loop per controller: the engine flies a flight as one span of the dispatcher (engine.flight_loop)
-    that streaming flies in spans, each span compiled for one signature."""
+def test_the_flights_and_the_spans_share_one_engine(tmp_path):
+    """One compiled engine per controller, one signature: simulate flies a flight as one span of the engine that
+    streaming flies in several (so a cold blfquad run compiles what every other flight uses)."""
     from blfquad.simulation import engine as en
 
-    cid = en.CONTROLLER_IDS["pid"]
-    assert en.closed_loop(cid).py_func.__globals__["_fly"] is en.flight_loop(cid)
+    blfquad.simulate("paper", "pid", sets=["duration_s=0.05"], log=False)
     _streamed(tmp_path, "pid", ["duration_s=0.05"], chunk=20)
-    assert [str(s[-1]) for s in en.flight_loop(cid).signatures] == ["UniTuple(int64 x 2)"]
+    assert [str(s[-1]) for s in en.closed_loop(en.CONTROLLER_IDS["pid"]).signatures] == ["UniTuple(int64 x 2)"]

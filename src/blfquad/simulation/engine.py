@@ -524,21 +524,27 @@ def new_scratch() -> tuple:
     )
 
 
-def _closed_loop(ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np.ndarray) -> None:
-    """Fly one vehicle with the controller bound to ``_fly`` (the body of every controller's engine, see
-    :func:`closed_loop`). ``ctrl = (cp, cs)`` the controller's parameters and state; ``plant = (pp, dp, x, f)``
-    the vehicle, the disturbance, the state and the auxiliary state (rotor forces, then the sensor's); ``run =
-    (rp, n_ctrl, n_sub, plant_dt, box)`` the reference table, the samples, the RK4 steps per sample and their
-    length, the box. ``x``, ``f``, ``cs`` and ``res`` (the summary, from :func:`new_summary`) are updated in
-    place; ``log`` has L_SIZE columns and either n_ctrl rows or none. :meth:`blfquad.simulation.build.Packed.args`
-    makes the three tuples. This entry allocates the loop's work arrays (:func:`new_scratch`), once a flight,
-    flies every sample as one span and ends the summary."""
-    scratch = _new_scratch()
-    _fly(ctrl, plant, run, log, res, scratch, (0, run[1]))
-    end_summary(ctrl[0], scratch[-1], res)
+def _closed_loop(
+    ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np.ndarray, scratch: tuple, span: tuple
+) -> bool:
+    """Fly samples ``span = (k0, k1)`` of one vehicle with the controller bound to ``_fly`` (the body of every
+    controller's engine, see :func:`closed_loop`), and end the summary once the flight is over: True then.
+    ``ctrl = (cp, cs)`` the controller's parameters and state; ``plant = (pp, dp, x, f)`` the vehicle, the
+    disturbance, the state and the auxiliary state (rotor forces, then the sensor's); ``run = (rp, n_ctrl, n_sub,
+    plant_dt, box)`` the reference table, the samples, the RK4 steps per sample and their length, the box;
+    ``scratch`` the loop's work arrays (:func:`new_scratch`, once a flight, kept from one span to the next).
+    ``x``, ``f``, ``cs``, ``scratch`` and ``res`` (the summary, from :func:`new_summary`) are updated in place;
+    ``log`` has L_SIZE columns and a row per sample of the span, or none. A flight is one span, ``(0, n_ctrl)``
+    (:func:`run_closed_loop`, the batch kernels); ``blfquad run`` streams its log in several
+    (simulation/streaming.py). :meth:`blfquad.simulation.build.Packed.args` makes the three tuples."""
+    stopped = _fly(ctrl, plant, run, log, res, scratch, span)
+    if stopped or span[1] >= run[1]:
+        end_summary(ctrl[0], scratch[-1], res)
+        return True
+    return False
 
 
-_new_scratch = njit(cache=True)(new_scratch)  # the same arrays, allocated inside the compiled entry
+_new_scratch = njit(cache=True)(new_scratch)  # the same arrays, allocated in compiled code (the batch kernels)
 
 
 def specialize(fn: types.FunctionType, name: str, **bindings: object) -> types.FunctionType:
@@ -560,33 +566,25 @@ def kernel_suffix(cid: int) -> str:
 
 
 _ENGINES: dict[int, Callable] = {}
-_LOOPS: dict[int, Callable] = {}
 _ENGINES_LOCK = threading.Lock()
 
 
 def closed_loop(cid: int) -> Callable:
-    """The compiled engine of built-in controller ``cid``: ``run_closed_loop_<name>(ctrl, plant, run, log,
-    res)``, :func:`_closed_loop` with that controller's step. Made once per process; it compiles on its first
-    call, or loads from numba's cache."""
+    """The compiled engine of built-in controller ``cid``: ``run_closed_loop_<name>(ctrl, plant, run, log, res,
+    scratch, span)``, :func:`_closed_loop` with that controller's step. Made once per process; it compiles on its
+    first call, or loads from numba's cache."""
     with _ENGINES_LOCK:
         engine = _ENGINES.get(cid)
         if engine is None:
             spec = registry.SPECS[CONTROLLER_NAMES[cid]]
             # the loop counts references only if the controller's step does (a user's step may allocate)
             nrt = counts_references(spec.step)
-            loop = _LOOPS[cid] = njit(cache=spec.cache, error_model="numpy", _nrt=nrt)(
+            loop = njit(cache=spec.cache, error_model="numpy", _nrt=nrt)(
                 specialize(_fly, f"fly_{spec.ident}", _step=spec.step)
             )
             body = specialize(_closed_loop, f"run_closed_loop_{spec.ident}", _fly=loop)
             engine = _ENGINES[cid] = njit(cache=spec.cache, error_model="numpy")(body)
         return engine
-
-
-def flight_loop(cid: int) -> Callable:
-    """The compiled loop of built-in controller ``cid`` (:func:`_fly` with its step: ``fly_<name>(ctrl, plant,
-    run, log, res, scratch, span)``), the one its engine calls: simulation/streaming.py flies spans with it."""
-    closed_loop(cid)
-    return _LOOPS[cid]
 
 
 class _Announcer(event.Listener):
@@ -620,12 +618,12 @@ def announce_compile(dispatcher: object, what: str, seconds: float) -> Iterator[
 
 
 def run_closed_loop(cid: int, ctrl: tuple, plant: tuple, run: tuple, log: np.ndarray, res: np.ndarray) -> None:
-    """Fly one vehicle with built-in controller ``cid`` on its own engine (:func:`closed_loop`; see
-    :func:`_closed_loop` for the arguments), saying so on stderr when the engine compiles."""
+    """Fly one vehicle, the whole flight, with built-in controller ``cid`` on its own engine (:func:`closed_loop`;
+    see :func:`_closed_loop` for the arguments), saying so on stderr when the engine compiles."""
     engine = closed_loop(cid)
     name = CONTROLLER_NAMES[cid]
     with announce_compile(engine, f"{name} engine", COMPILE_S[name]):
-        engine(ctrl, plant, run, log, res)
+        engine(ctrl, plant, run, log, res, new_scratch(), (0, int(run[1])))
 
 
 @hot()

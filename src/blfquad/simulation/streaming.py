@@ -2,12 +2,12 @@
 
 The in-memory flight (runner.py :func:`~blfquad.simulation.runner.fly_resolved`) keeps one log row per control
 sample (``engine.L_SIZE`` float64 columns: 456 MB for 600,000 samples), then transposes it and encodes the
-whole Parquet file in memory (255 MB more). Here the engine's loop (:func:`engine.flight_loop
-<blfquad.simulation.engine.flight_loop>`, the one its engine flies a whole flight with, as one span) flies
-``chunk`` samples at a time into a reused buffer, the rows go to a pyarrow ``ParquetWriter`` (one row group a
+whole Parquet file in memory (255 MB more). Here the controller's engine (:func:`engine.closed_loop
+<blfquad.simulation.engine.closed_loop>`, which flies any other flight as one span) flies ``chunk`` samples at a
+time into a reused buffer, the rows go to a pyarrow ``ParquetWriter`` (one row group a
 chunk), and the file is hashed as it is written. Memory stays at one chunk buffer and the writer's row group,
 whatever the duration; the engine writes its rows into a buffer that stays in the cache instead of first
-touching fresh pages. The values are the in-memory flight's, bit for bit (the same compiled loop); the file has
+touching fresh pages. The values are the in-memory flight's, bit for bit (the same compiled engine); the file has
 the same columns, units, metadata and compression, in more row groups. Tried and not kept: encoding each chunk in
 a writer thread while the next flies (benchmarks/bench_logged.py's figures in docs/performance.md).
 """
@@ -127,7 +127,7 @@ def fly_streamed(
     if chunk < 1:
         raise ValueError(f"chunk: an integer >= 1, got {chunk!r}")
     p = pack(cfg, controller, gains)
-    loop = en.flight_loop(p.cid)
+    engine = en.closed_loop(p.cid)
     x, f = p.x0.copy(), p.f0.copy()
     ctrl, plant, run = p.args(x, f)
     summary, scratch = en.new_summary(), en.new_scratch()
@@ -140,22 +140,21 @@ def fly_streamed(
         wall = 0.0
         name = en.CONTROLLER_NAMES[p.cid]
         for k0 in range(0, p.n_ctrl, chunk):
-            with en.announce_compile(loop, f"{name} engine", en.COMPILE_S[name]):
+            with en.announce_compile(engine, f"{name} engine", en.COMPILE_S[name]):
                 t0 = time.perf_counter()
-                stopped = loop(ctrl, plant, run, buffer, summary, scratch, (k0, min(k0 + chunk, p.n_ctrl)))
+                done = engine(ctrl, plant, run, buffer, summary, scratch, (k0, min(k0 + chunk, p.n_ctrl)))
                 wall += time.perf_counter() - t0
             flown = int(summary[en.R_SAMPLES]) - k0
             first = (-k0) % log_every  # the first row of this span on the log_every grid
             rows = buffer[first:flown:log_every]
             if rows.shape[0]:
                 sink.write(rows)
-            if stopped:
+            if done:  # the last span, or the flight stopped: the engine has ended the summary
                 break
         sha = sink.close()
     except BaseException:
         shutil.rmtree(folder, ignore_errors=True)
         raise
-    en.end_summary(p.cp, scratch[-1], summary)
     info = {"file": path.name, "format": "parquet", "rows": sink.rows, "log_every": int(log_every), "sha256": sha}
     conf = resolved_config(cfg, controller, gains)
     res = assemble(cfg, controller, conf, summary, np.zeros((0, en.L_SIZE)), en.transmissions(summary), wall, {})
