@@ -99,3 +99,16 @@ def test_the_flights_and_the_spans_share_one_engine(tmp_path):
     blfquad.simulate("paper", "pid", sets=["duration_s=0.05"], log=False)
     _streamed(tmp_path, "pid", ["duration_s=0.05"], chunk=20)
     assert [str(s[-1]) for s in en.closed_loop(en.CONTROLLER_IDS["pid"]).signatures] == ["UniTuple(int64 x 2)"]
+
+
+def test_a_gain_refused_when_packed_exits_2_and_writes_nothing(tmp_path):
+    """The packing's own checks (ftaqc-lag's kh_max < 1) come after the output folder is made: the streamed run
+    refuses as the in-memory one does, one line, exit 2, no folder left."""
+    out = tmp_path / "o"
+    for fmt in ("parquet", "csv"):  # streamed, in memory
+        got = CliRunner().invoke(app, ["run", "paper", "-c", "ftaqc-lag", "--set", "controller.ftaqc-lag.kh_max=1.5",
+                                       "--format", fmt, "--out", str(out)])  # fmt: skip
+        lines = got.output.strip().splitlines()
+        assert got.exit_code == 2 and len(lines) == 1, got.output
+        assert lines[0].startswith("blfquad: error: controller.ftaqc-lag.kh_max: must be in [0, 1)"), lines
+        assert not out.exists()

@@ -193,7 +193,7 @@ def run(
 ) -> None:
     """Fly one scenario; write DIR/result.json and DIR/trajectory.parquet (or --format); print a summary."""
     from blfquad.simulation.result import FORMATS
-    from blfquad.simulation.runner import check_log_size, resolve, simulate
+    from blfquad.simulation.runner import check_log_size, fly_resolved, resolve
     from blfquad.simulation.streaming import fly_streamed, streamable
     from blfquad.simulation.user_controllers import load_controller
 
@@ -216,22 +216,21 @@ def run(
         fail(str(exc))
     created = not out_path.exists()
     out_dir = check_out_dir(out_path)
-    if streamed:
+    try:
         with console.status(f"flying {scenario} with {controller} ..."):
-            res, stream = fly_streamed(cfg, ctrl, gains, out_dir, log_every)
-        try:
-            paths = res.write(out_dir, format=format_, streamed=stream)
-        finally:
+            if streamed:
+                res, stream = fly_streamed(cfg, ctrl, gains, out_dir, log_every)
+            else:
+                res, stream = fly_resolved(cfg, ctrl, gains), None
+    except ConfigError as exc:  # refused in flight (a gain its packing refuses, a Python controller's wrong
+        if created:  # return): nothing is written
+            remove_if_empty(out_dir)
+        fail(str(exc))
+    try:  # a streamed trajectory is already every log_every-th sample
+        paths = res.write(out_dir, mat=mat, format=format_, log_every=1 if stream else log_every, streamed=stream)
+    finally:
+        if stream is not None:
             stream.discard()
-    else:
-        try:
-            with console.status(f"flying {scenario} with {controller} ..."):
-                res = simulate(scenario, ctrl, sets=set_ or [], seed=seed)
-        except ConfigError as exc:  # refused in flight (a Python controller's wrong return): nothing is written
-            if created:
-                remove_if_empty(out_dir)
-            fail(str(exc))
-        paths = res.write(out_dir, mat=mat, format=format_, log_every=log_every)
     console.print(
         metrics_table(f"{res.scenario} / {res.controller} (MVTE, RMSVTE as in Table 3)", {res.controller: res.metrics})
     )
