@@ -119,13 +119,8 @@ def trajectory_bytes(rows: np.ndarray, format: str) -> bytes | memoryview:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        fields = [pa.field(n, pa.float64(), nullable=False, metadata={"unit": u}) for n, u in cols]
-        schema = pa.schema(fields, metadata={"units": json.dumps(dict(cols))})
-        # each column straight from its buffer: pa.array() would import pandas (0.3 s) to check for a Series
-        arrays = [pa.Array.from_buffers(pa.float64(), s.size, [None, pa.py_buffer(s)]) for s in signals]
-        table = pa.Table.from_arrays(arrays, schema=schema)
         sink = pa.BufferOutputStream()
-        pq.write_table(table, sink, **PARQUET_OPTIONS)
+        pq.write_table(parquet_table(signals, parquet_schema()), sink, **PARQUET_OPTIONS)
         return memoryview(sink.getvalue())
     if format == "npz":
         buf = io.BytesIO()
@@ -139,6 +134,25 @@ def trajectory_bytes(rows: np.ndarray, format: str) -> bytes | memoryview:
                     np.lib.format.write_array(fh, arr, allow_pickle=False)
         return buf.getvalue()
     raise ValueError(f"format: one of {', '.join(FORMATS)}, got {format!r}")
+
+
+def parquet_schema():  # -> pyarrow.Schema
+    """The trajectory's Parquet schema: float64 columns named as :func:`log_columns`, each with its unit in the
+    field metadata (``unit``) and all of them in the file metadata (``units``, JSON)."""
+    import pyarrow as pa
+
+    cols = log_columns()
+    fields = [pa.field(n, pa.float64(), nullable=False, metadata={"unit": u}) for n, u in cols]
+    return pa.schema(fields, metadata={"units": json.dumps(dict(cols))})
+
+
+def parquet_table(signals: np.ndarray, schema):  # -> pyarrow.Table
+    """``signals`` (one contiguous float64 row per column) as a table of ``schema``, each column straight from its
+    buffer: ``pa.array()`` would import pandas (0.3 s) to check for a Series."""
+    import pyarrow as pa
+
+    arrays = [pa.Array.from_buffers(pa.float64(), s.size, [None, pa.py_buffer(s)]) for s in signals]
+    return pa.Table.from_arrays(arrays, schema=schema)
 
 
 def trajectory_mat(rows: np.ndarray) -> bytes:

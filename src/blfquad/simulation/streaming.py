@@ -15,7 +15,6 @@ a writer thread while the next flies (benchmarks/bench_logged.py's figures in do
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import shutil
 import tempfile
@@ -28,7 +27,14 @@ import numpy as np
 
 from blfquad.scenarios.schema import Config
 from blfquad.simulation import engine as en
-from blfquad.simulation.result import PARQUET_OPTIONS, TMP_PREFIX, TRAJECTORY_FILES, Result, log_columns
+from blfquad.simulation.result import (
+    PARQUET_OPTIONS,
+    TMP_PREFIX,
+    TRAJECTORY_FILES,
+    Result,
+    parquet_schema,
+    parquet_table,
+)
 
 CHUNK = 16384  # control samples a span (12.5 MB a buffer of float64 rows; benchmarks/bench_logged.py)
 
@@ -77,27 +83,20 @@ class Streamed:
 
 
 class _ParquetSink:
-    """The trajectory's Parquet file, row group by row group: the schema of result.py's
-    :func:`~blfquad.simulation.result.trajectory_bytes`, its options; rows from a chunk buffer."""
+    """The trajectory's Parquet file, row group by row group: result.py's schema and options (those of
+    :func:`~blfquad.simulation.result.trajectory_bytes`); rows from a chunk buffer."""
 
     def __init__(self, path: Path) -> None:
-        import pyarrow as pa
         import pyarrow.parquet as pq
 
-        self.pa = pa
-        cols = log_columns()
-        fields = [pa.field(n, pa.float64(), nullable=False, metadata={"unit": u}) for n, u in cols]
-        self.schema = pa.schema(fields, metadata={"units": json.dumps(dict(cols))})
+        self.schema = parquet_schema()
         self.file = _HashingFile(path)
         self.writer = pq.ParquetWriter(self.file, self.schema, **PARQUET_OPTIONS)
         self.rows = 0
 
     def write(self, rows: np.ndarray) -> None:
-        """Append ``rows`` (one per sample, :func:`log_columns`) as one row group."""
-        pa = self.pa
-        signals = np.ascontiguousarray(rows.T)  # one contiguous row per column
-        arrays = [pa.Array.from_buffers(pa.float64(), s.size, [None, pa.py_buffer(s)]) for s in signals]
-        self.writer.write_table(pa.Table.from_arrays(arrays, schema=self.schema))
+        """Append ``rows`` (one per sample, :func:`~blfquad.simulation.result.log_columns`) as one row group."""
+        self.writer.write_table(parquet_table(np.ascontiguousarray(rows.T), self.schema))  # a row per column
         self.rows += rows.shape[0]
 
     def close(self) -> str:
