@@ -482,10 +482,8 @@ def _fly(
     """The loop over control samples ``span = (k0, k1)`` of a flight with the controller bound to ``_step`` (see
     :func:`_closed_loop` for the arguments; ``scratch`` its work arrays, kept from one span to the next), the log
     row of sample k into ``log[k - k0]`` (a 0-row ``log``: none). The first span (k0 = 0) seeds the sensor and
-    begins the summary; whoever flies the last ends it (:func:`end_summary`). True: the flight stopped (its status
-    is set). The whole flight is one span (:func:`_closed_loop`); ``blfquad run`` streams its log in several
-    (simulation/streaming.py): the same statements in the same order. Compiled without reference counting
-    (blfquad/compiled.py): it allocates nothing."""
+    begins the summary; :func:`_closed_loop` ends it after the last. True: the flight stopped (its status is set).
+    Compiled without reference counting (blfquad/compiled.py): it allocates nothing."""
     cp, cs = ctrl
     pp, dp, x, f = plant
     rp, n_ctrl, n_sub, plant_dt, box = run

@@ -46,7 +46,7 @@ def _fly_chunk(ctrl: tuple, plant: tuple, run: tuple, res: np.ndarray) -> None:
         s = cs[i].copy()
         r = res[i].copy()
         c, p, d, q = cp[i].copy(), pp[i].copy(), dp[i].copy(), rp[i].copy()
-        n = n_ctrl[i]
+        n = n_ctrl[i]  # the whole flight as one span; n * 0 is an int64 zero, so the span's type is Python's (k0, k1)
         _run_loop((c, s), (p, d, x, f), (q, n, n_sub[i], plant_dt[i], box[i]), log, r, en._new_scratch(), (n * 0, n))
         cs[i] = s
         res[i] = r
